@@ -1,0 +1,96 @@
+"""Periodic simulation cell in two dimensions.
+
+A cell is a 2x2 matrix ``H`` whose *columns* are the lattice vectors, so a point with fractional
+coordinates ``s`` in [0, 1)^2 sits at ``x = H @ s``.  A square box of side L is ``H = L * I``.  An
+affine strain ``eps`` (symmetric, small) maps the cell to ``(I + eps) @ H`` and every position with
+it; the minimum-image convention below works in fractional coordinates, so it stays correct for the
+deformed (sheared) cells the moduli need, as long as the cell is not sheared beyond ~45 degrees.
+
+The njit functions are the kernels' geometry; the Python functions build and check cells.
+"""
+
+import numpy as np
+
+from ._jit import njit
+
+
+def square(side):
+    """Cell matrix of a square box.
+
+    Parameters
+    ----------
+    side : float
+        Box side L [length].
+
+    Returns
+    -------
+    ndarray, shape (2, 2)
+        ``side * I``.
+    """
+    side = float(side)
+    if not np.isfinite(side) or side <= 0:
+        raise ValueError(f"box side must be a positive finite number, got {side!r}")
+    return side * np.eye(2)
+
+
+def area(cell):
+    """Area |det H| of a cell [length^2]."""
+    return float(abs(np.linalg.det(cell)))
+
+
+def strained(cell, eps):
+    """The cell after an affine strain: ``(I + eps) @ H``.
+
+    Parameters
+    ----------
+    cell : ndarray, shape (2, 2)
+        Cell matrix, columns are lattice vectors [length].
+    eps : ndarray, shape (2, 2)
+        Displacement-gradient (strain) tensor [dimensionless].
+    """
+    return (np.eye(2) + np.asarray(eps, dtype=np.float64)) @ cell
+
+
+def widths(cell):
+    """Perpendicular widths of the cell between opposite faces, shape (2,) [length].
+
+    ``widths[a]`` is the spacing of the planes of constant fractional coordinate ``s_a``; the
+    cell list uses it to size its bins, and a particle interacts with its own image if the
+    cutoff exceeds half of it.
+    """
+    a = area(cell)
+    return np.array([a / np.linalg.norm(cell[:, 1]), a / np.linalg.norm(cell[:, 0])])
+
+
+def wrap(positions, cell):
+    """Positions mapped into the primary cell (fractional coordinates in [0, 1)), shape (N, 2)."""
+    frac = np.asarray(positions, dtype=np.float64) @ np.linalg.inv(cell).T
+    frac -= np.floor(frac)
+    frac[frac >= 1.0] = 0.0  # -1e-17 floors to 1 - 1e-17 and may round up to exactly 1
+    return frac @ cell.T
+
+
+@njit
+def min_image(dx, dy, h, hinv):
+    """Minimum-image separation vector (dx, dy) in the cell ``h`` (inverse ``hinv``)."""
+    sx = hinv[0, 0] * dx + hinv[0, 1] * dy
+    sy = hinv[1, 0] * dx + hinv[1, 1] * dy
+    sx -= np.rint(sx)
+    sy -= np.rint(sy)
+    return h[0, 0] * sx + h[0, 1] * sy, h[1, 0] * sx + h[1, 1] * sy
+
+
+@njit
+def wrap_inplace(pos, h, hinv):
+    """Map positions (N, 2) into the primary cell, in place."""
+    for i in range(pos.shape[0]):
+        sx = hinv[0, 0] * pos[i, 0] + hinv[0, 1] * pos[i, 1]
+        sy = hinv[1, 0] * pos[i, 0] + hinv[1, 1] * pos[i, 1]
+        sx -= np.floor(sx)
+        sy -= np.floor(sy)
+        if sx >= 1.0:
+            sx = 0.0
+        if sy >= 1.0:
+            sy = 0.0
+        pos[i, 0] = h[0, 0] * sx + h[0, 1] * sy
+        pos[i, 1] = h[1, 0] * sx + h[1, 1] * sy

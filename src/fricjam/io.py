@@ -1,0 +1,117 @@
+"""HDF5 storage of packings: one file per packing, float64, bit-exact round trip.
+
+Layout (schema version :data:`SCHEMA`):
+
+* root attributes: ``format = "fricjam-packing"``, ``schema``, ``fricjam_version``, scalars
+  (``shape``, ``density``, ``pressure_target``, ``pressure``, ``phi``, ``seed``), and JSON strings
+  ``law``, ``protocol``, ``convergence``;
+* one dataset per array of :class:`fricjam.Packing` (``positions``, ``radii``, ``cell``, ...,
+  ``contact_history``, ``stress``), float64 except ``contact_pairs`` (int64), each with a
+  ``units`` attribute.
+
+Files are written to a temporary name in the target directory and renamed, so a killed writer
+never leaves a partial file under the final name.
+"""
+
+import json
+import os
+import tempfile
+from dataclasses import asdict
+from pathlib import Path
+
+import h5py
+
+from .contact import ContactLaw
+from .packing import Convergence, Packing
+
+FORMAT = "fricjam-packing"
+SCHEMA = 1
+
+_UNITS = {
+    "positions": "<D>", "radii": "<D>", "cell": "<D>", "angles": "rad",
+    "velocities": "<D>/t0", "angular_velocities": "rad/t0", "contact_pairs": "index",
+    "overlap": "<D>", "f_n": "E_eff <D>^2", "f_t": "E_eff <D>^2", "k_n": "E_eff <D>",
+    "k_t": "E_eff <D>", "contact_history": "[E_eff <D>^2, <D>, <D>]", "stress": "E_eff <D>",
+}
+
+
+def atomic_path(path):
+    """A temporary sibling name for ``path`` (same directory, so the rename is atomic)."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    return Path(tmp)
+
+
+def save_packing(packing, path):
+    """Write ``packing`` to the HDF5 file ``path`` (atomically).
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+    """
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise FileNotFoundError(f"output directory {str(path.parent)!r} does not exist")
+    tmp = atomic_path(path)
+    try:
+        with h5py.File(tmp, "w") as f:
+            f.attrs["format"] = FORMAT
+            f.attrs["schema"] = SCHEMA
+            f.attrs["fricjam_version"] = packing.version
+            for key in ("shape", "density", "pressure_target", "pressure", "phi", "seed"):
+                f.attrs[key] = getattr(packing, key)
+            f.attrs["law"] = json.dumps(packing.law.to_dict())
+            f.attrs["protocol"] = json.dumps(packing.protocol)
+            f.attrs["convergence"] = json.dumps(asdict(packing.convergence))
+            for name in Packing.ARRAYS:
+                d = f.create_dataset(name, data=getattr(packing, name))
+                d.attrs["units"] = _UNITS[name]
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load_packing(path):
+    """Read a packing written by :func:`save_packing`.
+
+    Raises
+    ------
+    FileNotFoundError
+        If the file does not exist.
+    ValueError
+        If it is not a fricjam packing file of a known schema.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"packing file {str(path)!r} does not exist")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as e:
+        raise ValueError(f"{str(path)!r} is not a readable HDF5 file: {e}") from None
+    with f:
+        if f.attrs.get("format") != FORMAT:
+            raise ValueError(f"{str(path)!r} is not a fricjam packing file (format attribute missing)")
+        schema = int(f.attrs["schema"])
+        if schema != SCHEMA:
+            raise ValueError(f"{str(path)!r} has packing schema {schema}; this fricjam reads schema {SCHEMA}")
+        try:
+            arrays = {name: f[name][()] for name in Packing.ARRAYS}
+            scalars = {k: f.attrs[k] for k in ("density", "pressure_target", "pressure", "phi")}
+            return Packing(
+                **arrays,
+                law=ContactLaw(**json.loads(f.attrs["law"])),
+                shape=str(f.attrs["shape"]),
+                seed=int(f.attrs["seed"]),
+                protocol=json.loads(f.attrs["protocol"]),
+                convergence=Convergence(**json.loads(f.attrs["convergence"])),
+                version=str(f.attrs["fricjam_version"]),
+                **{k: float(v) for k, v in scalars.items()},
+            )
+        except KeyError as e:
+            raise ValueError(f"{str(path)!r} is missing {e.args[0]!r}: truncated or corrupt packing file") from None
+
+

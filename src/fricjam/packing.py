@@ -1,0 +1,262 @@
+"""The immutable :class:`Packing`: a static frictional packing and everything needed to analyse it."""
+
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
+
+import numpy as np
+
+from . import box as _box
+from .contact import ContactLaw
+
+
+@dataclass(frozen=True)
+class Convergence:
+    """How well a packing meets the stopping criteria (all measured on non-rattlers).
+
+    Attributes
+    ----------
+    converged : bool
+        Every criterion below held at once, and kept holding over the stability window.
+    pressure_error : float
+        |p / p_target - 1|.
+    force_residual : float
+        max_i |sum_j F_ij| / <f_n>.
+    torque_residual : float
+        max_i |tau_i| / (<f_n> <R>) (0 without friction).
+    kinetic : float
+        Kinetic energy per grain / (<f_n> <delta>).
+    network_stable : bool
+        The set of force-bearing contacts did not change over the last window.
+    steps : int
+        Time steps taken to make the packing (cumulative along a pressure ladder).
+    time : float
+        Simulated time [t0 of the final packing's units].
+    wall : float
+        Wall-clock time [s].
+    corrections : int
+        Affine radius corrections used to hit the pressure.
+    rattlers : int
+        Number of rattlers excluded from the checks.
+    reason : str
+        "converged", or why not (e.g. "step budget exhausted").
+    tolerances : dict
+        The criteria in force.
+    """
+
+    converged: bool
+    pressure_error: float
+    force_residual: float
+    torque_residual: float
+    kinetic: float
+    network_stable: bool
+    steps: int
+    time: float
+    wall: float
+    corrections: int
+    rattlers: int
+    reason: str
+    tolerances: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True, eq=False)
+class Packing:
+    """A static packing of frictional grains in a periodic cell (lengths in units of <D> = 1).
+
+    Attributes
+    ----------
+    positions : ndarray, shape (N, 2)
+        Centres, wrapped into the cell [length].
+    radii : ndarray, shape (N,)
+        Radii, number-mean diameter 1 [length].
+    cell : ndarray, shape (2, 2)
+        Cell matrix, columns are lattice vectors [length].
+    angles : ndarray, shape (N,)
+        Rotation angles accumulated during preparation [rad].
+    velocities : ndarray, shape (N, 2)
+        Final velocities [length / t0].
+    angular_velocities : ndarray, shape (N,)
+        Final angular velocities [rad / t0].
+    contact_pairs : ndarray of int64, shape (C, 2)
+        Overlapping pairs (i < j); the normal n points from i to j.
+    overlap, f_n, f_t, k_n, k_t : ndarray, shape (C,)
+        Overlap [length], normal force, tangential force on j along t = z x n [force], normal and
+        tangential stiffness [force / length] of each contact.
+    contact_history : ndarray, shape (C, 3)
+        Tangential spring state (stored force, accumulated slip, previous contact radius; see
+        :mod:`fricjam.contact`), enough to continue the simulation exactly.
+    law : ContactLaw
+    shape : str
+        Grain shape for masses ("sphere" or "disc").
+    density : float
+        Mass density.
+    pressure_target, pressure : float
+        Target and achieved p / (E_eff <D>).
+    phi : float
+        Packing fraction sum pi R^2 / A.
+    stress : ndarray, shape (2, 2)
+        Contact stress tensor (compression positive) [E_eff <D>].
+    seed : int
+        Seed of the preparation.
+    protocol : dict
+        The preparation parameters.
+    convergence : Convergence
+    version : str
+        fricjam version that made the packing.
+    """
+
+    positions: np.ndarray
+    radii: np.ndarray
+    cell: np.ndarray
+    angles: np.ndarray
+    velocities: np.ndarray
+    angular_velocities: np.ndarray
+    contact_pairs: np.ndarray
+    overlap: np.ndarray
+    f_n: np.ndarray
+    f_t: np.ndarray
+    k_n: np.ndarray
+    k_t: np.ndarray
+    contact_history: np.ndarray
+    law: ContactLaw
+    shape: str
+    density: float
+    pressure_target: float
+    pressure: float
+    phi: float
+    stress: np.ndarray
+    seed: int
+    protocol: dict
+    convergence: Convergence
+    version: str
+
+    ARRAYS = ("positions", "radii", "cell", "angles", "velocities", "angular_velocities",
+              "contact_pairs", "overlap", "f_n", "f_t", "k_n", "k_t", "contact_history", "stress")
+
+    def __post_init__(self):
+        n = len(self.radii)
+        for name in self.ARRAYS:
+            arr = np.array(getattr(self, name), dtype=np.int64 if name == "contact_pairs" else np.float64)
+            arr.flags.writeable = False
+            object.__setattr__(self, name, arr)
+        c = len(self.f_n)
+        expect = {"positions": (n, 2), "velocities": (n, 2), "angles": (n,),
+                  "angular_velocities": (n,), "cell": (2, 2), "stress": (2, 2),
+                  "contact_pairs": (c, 2), "contact_history": (c, 3)}
+        expect.update({k: (c,) for k in ("overlap", "f_t", "k_n", "k_t")})
+        for name, shp in expect.items():
+            if getattr(self, name).shape != shp:
+                raise ValueError(f"Packing.{name} must have shape {shp}, got {getattr(self, name).shape}")
+
+    # -- derived quantities -------------------------------------------------------------------
+    @property
+    def n(self):
+        """Number of grains."""
+        return len(self.radii)
+
+    @property
+    def mu(self):
+        """Coulomb friction coefficient."""
+        return self.law.mu
+
+    @property
+    def area(self):
+        return _box.area(self.cell)
+
+    @property
+    def converged(self):
+        return self.convergence.converged
+
+    @property
+    def z_all(self):
+        """Contacts per grain, rattlers included (2 C / N)."""
+        return 2.0 * len(self.f_n) / self.n
+
+    @property
+    def mobilization(self):
+        """|f_t| / (mu f_n) per contact (0 without friction, 0 for mu = inf)."""
+        if self.mu == 0 or math.isinf(self.mu):
+            return np.zeros_like(self.f_n)
+        return np.abs(self.f_t) / (self.mu * self.f_n)
+
+    def replace(self, **changes):
+        """A copy with some fields replaced (validated again)."""
+        return replace(self, **changes)
+
+    def summary(self):
+        """Scalar description of the packing (JSON-ready; infinities as the string "inf")."""
+        from .network import rattlers
+
+        rat = rattlers(self.n, self.contact_pairs, self.f_n, self.law.frictional)
+        return _jsonable({
+            "n": self.n,
+            "mu": self.mu,
+            "pressure_target": self.pressure_target,
+            "pressure": self.pressure,
+            "phi": self.phi,
+            "contacts": int(len(self.f_n)),
+            "z_all": self.z_all,
+            "rattlers": int(rat.sum()),
+            "mobilized_fraction": float(np.mean(self.mobilization >= 1 - 1e-9)) if len(self.f_n) else 0.0,
+            "shear_stress": float(self.stress[0, 1]),
+            "seed": self.seed,
+            "converged": self.converged,
+            "convergence": asdict(self.convergence),
+            "law": self.law.to_dict(),
+            "shape": self.shape,
+            "version": self.version,
+        })
+
+    def to_engine(self, skin=0.3):
+        """A :class:`fricjam.engine.Engine` continuing this packing with its contact history."""
+        from .engine import Engine
+
+        return Engine(self.positions, self.radii, self.cell, self.law, shape=self.shape,
+                      density=self.density, skin=skin, angles=self.angles,
+                      velocities=self.velocities, angular_velocities=self.angular_velocities,
+                      pairs=self.contact_pairs, history=self.contact_history)
+
+    def save(self, path):
+        """Write to one HDF5 file (see :func:`fricjam.io.save_packing`)."""
+        from .io import save_packing
+
+        return save_packing(self, path)
+
+    @classmethod
+    def load(cls, path):
+        """Read a packing written by :meth:`save`."""
+        from .io import load_packing
+
+        return load_packing(path)
+
+    def __eq__(self, other):
+        if not isinstance(other, Packing):
+            return NotImplemented
+        for f in fields(self):
+            a, b = getattr(self, f.name), getattr(other, f.name)
+            if isinstance(a, np.ndarray):
+                if a.shape != b.shape or a.dtype != b.dtype or a.tobytes() != b.tobytes():
+                    return False
+            elif f.name == "convergence":
+                if {k: v for k, v in asdict(a).items() if k != "wall"} != \
+                        {k: v for k, v in asdict(b).items() if k != "wall"}:
+                    return False
+            elif a != b:
+                return False
+        return True
+
+    __hash__ = None
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        v = float(obj)
+        return v if math.isfinite(v) else ("inf" if v > 0 else ("-inf" if v < 0 else "nan"))
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
