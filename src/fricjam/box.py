@@ -63,11 +63,14 @@ def widths(cell):
 
 
 def wrap(positions, cell):
-    """Positions mapped into the primary cell (fractional coordinates in [0, 1)), shape (N, 2)."""
-    frac = np.asarray(positions, dtype=np.float64) @ np.linalg.inv(cell).T
-    frac -= np.floor(frac)
-    frac[frac >= 1.0] = 0.0  # -1e-17 floors to 1 - 1e-17 and may round up to exactly 1
-    return frac @ cell.T
+    """Positions mapped into the primary cell, shape (N, 2).
+
+    Grains already inside keep their coordinates bit for bit; the others are shifted by whole
+    lattice vectors.
+    """
+    pos = np.array(positions, dtype=np.float64)
+    wrap_inplace(pos, np.asarray(cell, dtype=np.float64), np.linalg.inv(cell))
+    return pos
 
 
 @njit
@@ -82,15 +85,14 @@ def min_image(dx, dy, h, hinv):
 
 @njit
 def wrap_inplace(pos, h, hinv):
-    """Map positions (N, 2) into the primary cell, in place."""
+    """Map positions (N, 2) into the primary cell, in place, by whole lattice vectors."""
     for i in range(pos.shape[0]):
-        sx = hinv[0, 0] * pos[i, 0] + hinv[0, 1] * pos[i, 1]
-        sy = hinv[1, 0] * pos[i, 0] + hinv[1, 1] * pos[i, 1]
-        sx -= np.floor(sx)
-        sy -= np.floor(sy)
-        if sx >= 1.0:
-            sx = 0.0
-        if sy >= 1.0:
-            sy = 0.0
-        pos[i, 0] = h[0, 0] * sx + h[0, 1] * sy
-        pos[i, 1] = h[1, 0] * sx + h[1, 1] * sy
+        for _ in range(4):  # a shift can land on s = 1 by round-off; repeat until inside
+            sx = hinv[0, 0] * pos[i, 0] + hinv[0, 1] * pos[i, 1]
+            sy = hinv[1, 0] * pos[i, 0] + hinv[1, 1] * pos[i, 1]
+            kx = np.floor(sx)
+            ky = np.floor(sy)
+            if kx == 0.0 and ky == 0.0:
+                break
+            pos[i, 0] -= h[0, 0] * kx + h[0, 1] * ky
+            pos[i, 1] -= h[1, 0] * kx + h[1, 1] * ky

@@ -206,12 +206,13 @@ class Engine:
             self.sc[S_DT] = control.dt_fixed
         else:
             self.sc[S_DT] = control.c_dt / math.sqrt(rate)
-        self.reset_fire(control)
+        self.reset_fire(control, stop=False)
 
-    def reset_fire(self, control):
-        """Start FIRE afresh: zero velocities, initial time step and mixing."""
-        self.vel[:] = 0.0
-        self.omega[:] = 0.0
+    def reset_fire(self, control, stop=True):
+        """Start FIRE afresh: initial time step and mixing, and (``stop``) zero velocities."""
+        if stop:
+            self.vel[:] = 0.0
+            self.omega[:] = 0.0
         rate = max(self.sc[S_RATE], control.rate_floor)
         self.sc[S_FIRE_DT] = control.c_dt / math.sqrt(rate)
         self.sc[S_FIRE_ALPHA] = control.fire_alpha0

@@ -1,0 +1,182 @@
+"""Command-line interface: ``fricjam pack`` and ``fricjam info``.
+
+Exit codes: 0 success; 2 bad input (nothing written); 3 a packing did not converge (it is still
+written, flagged ``converged = False``).
+"""
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+from . import __version__
+
+
+def _mu(text):
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"mu must be a number >= 0 or 'inf', got {text!r}") from None
+    if math.isnan(v) or v < 0:
+        raise argparse.ArgumentTypeError(f"mu must be a number >= 0 or 'inf', got {text!r}")
+    return v
+
+
+def _positive(kind, name):
+    def parse(text):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a positive {kind.__name__}, got {text!r}") from None
+        if not (math.isfinite(v) and v > 0):
+            raise argparse.ArgumentTypeError(f"{name} must be a positive {kind.__name__}, got {text!r}")
+        return v
+    return parse
+
+
+def packing_filename(n, mu, pressure, seed):
+    """Canonical file name of a packing, e.g. ``n1000_mu0.5_p0.0001_s0.h5``."""
+    return f"n{n}_mu{'inf' if math.isinf(mu) else format(mu, 'g')}_p{pressure:g}_s{seed}.h5"
+
+
+class Progress:
+    """Live status line on a terminal, a log line every few seconds otherwise."""
+
+    def __init__(self, stream=sys.stderr, every=5.0, label=""):
+        self.stream, self.every, self.label = stream, every, label
+        self.tty = hasattr(stream, "isatty") and stream.isatty()
+        self.last = 0.0
+
+    def __call__(self, stage, steps, pressure, p_target, residual):
+        now = time.monotonic()
+        if not self.tty and now - self.last < self.every:
+            return
+        self.last = now
+        line = (f"{self.label}[{stage:>7}] step {steps:>9,d}  p/p_target {pressure / p_target:9.4f}  "
+                f"max|F|/(p<D>) {residual:8.2e}")
+        if self.tty:
+            self.stream.write("\r" + line)
+        else:
+            self.stream.write(line + "\n")
+        self.stream.flush()
+
+    def done(self):
+        if self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _cmd_pack(args):
+    from .contact import ContactLaw
+    from .protocol import Protocol, Tolerances, prepare, validate
+
+    law = ContactLaw(mu=args.mu, tangential=args.tangential, lever_arm=args.lever_arm)
+    protocol = Protocol(distribution=args.distribution, shape=args.shape, relax=args.relax,
+                        max_steps=args.max_steps)
+    tol = Tolerances()
+    validate(args.n, args.mu, args.pressure, args.seed, protocol, tol, law)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    progress = None if args.quiet else Progress(label=f"n={args.n} mu={args.mu:g} ")
+    t0 = time.perf_counter()
+    packings = prepare(args.n, args.mu, list(args.pressure), args.seed, law=law, protocol=protocol,
+                       tolerances=tol, ladder=args.ladder, progress=progress)
+    if progress is not None:
+        progress.done()
+    rows = []
+    for pk in packings:
+        path = pk.save(out / packing_filename(args.n, args.mu, pk.pressure_target, args.seed))
+        s = pk.summary()
+        s["file"] = str(path)
+        rows.append(s)
+        if not args.json:
+            c = pk.convergence
+            print(f"{path}: p={pk.pressure:.6g} (target {pk.pressure_target:g}) phi={pk.phi:.4f} "
+                  f"z_all={pk.z_all:.3f} rattlers={c.rattlers} "
+                  f"{'converged' if c.converged else 'NOT CONVERGED: ' + c.reason} "
+                  f"[|F|res={c.force_residual:.1e} |tau|res={c.torque_residual:.1e} "
+                  f"steps={c.steps} wall={c.wall:.1f}s]")
+    if args.json:
+        json.dump({"packings": rows, "wall": time.perf_counter() - t0}, sys.stdout, indent=2)
+        print()
+    return 0 if all(pk.converged for pk in packings) else 3
+
+
+def _cmd_info(args):
+    from .io import load_packing
+
+    rows = []
+    for f in args.files:
+        s = load_packing(f).summary()
+        s["file"] = str(f)
+        rows.append(s)
+    if args.json:
+        json.dump(rows if len(rows) > 1 else rows[0], sys.stdout, indent=2)
+        print()
+        return 0
+    for s in rows:
+        c = s["convergence"]
+        print(f"{s['file']}")
+        print(f"  N={s['n']}  mu={s['mu']}  shape={s['shape']}  seed={s['seed']}  fricjam {s['version']}")
+        print(f"  p={s['pressure']:.6g} (target {s['pressure_target']:g})  phi={s['phi']:.5f}  "
+              f"contacts={s['contacts']}  z_all={s['z_all']:.4f}  rattlers={s['rattlers']}  "
+              f"mobilized={s['mobilized_fraction']:.3f}")
+        print(f"  converged={s['converged']} ({c['reason']}): |p/p_t-1|={c['pressure_error']:.1e}  "
+              f"force={c['force_residual']:.1e}  torque={c['torque_residual']:.1e}  "
+              f"kinetic={c['kinetic']:.1e}  steps={c['steps']}  wall={c['wall']:.2f}s")
+    return 0
+
+
+def build_parser():
+    p = argparse.ArgumentParser(prog="fricjam", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action="version", version=f"fricjam {__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    pk = sub.add_parser("pack", help="make jammed packings at target pressures",
+                        description="Make jammed packings of frictional Hertz-Mindlin grains by "
+                        "radius inflation under damping, one HDF5 file per target pressure.")
+    pk.add_argument("--n", type=int, default=1000, help="number of grains (default 1000)")
+    pk.add_argument("--mu", type=_mu, default=0.5, help="friction coefficient, 0 ... inf (default 0.5)")
+    pk.add_argument("--pressure", type=_positive(float, "pressure"), action="append",
+                    help="target p/(E_eff <D>); repeat for several (default 1e-4)")
+    pk.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    pk.add_argument("--out", default="packings", help="output directory (default ./packings)")
+    pk.add_argument("--ladder", action="store_true",
+                    help="one trajectory through the ascending pressures instead of independent preparations")
+    pk.add_argument("--distribution", choices=["uniform", "bidisperse"], default="uniform",
+                    help="diameters uniform in [0.8, 1.2] (default) or a 50:50 1:1.4 mix")
+    pk.add_argument("--shape", choices=["sphere", "disc"], default="sphere", help="mass model (default sphere)")
+    pk.add_argument("--tangential", choices=["mindlin_rescale/force", "mindlin/force", "mindlin"],
+                    default="mindlin_rescale/force", help="tangential spring rule")
+    pk.add_argument("--lever-arm", choices=["overlap", "radius", "proportional"], default="overlap",
+                    help="lever arm convention (default overlap: R - delta/2)")
+    pk.add_argument("--relax", choices=["fire", "damped"], default="fire", help="relaxation at fixed radii")
+    pk.add_argument("--max-steps", type=_positive(int, "max-steps"), default=3_000_000,
+                    help="step budget per packing (default 3e6)")
+    pk.add_argument("--quiet", action="store_true", help="no progress display")
+    pk.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    pk.set_defaults(func=_cmd_pack)
+
+    info = sub.add_parser("info", help="summarize packing files", description="Summarize packing files.")
+    info.add_argument("files", nargs="+", help="packing HDF5 files")
+    info.add_argument("--json", action="store_true", help="print JSON")
+    info.set_defaults(func=_cmd_info)
+    return p
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "pressure", "absent") is None:
+        args.pressure = [1e-4]
+    try:
+        return args.func(args)
+    except (ValueError, FileNotFoundError, TypeError) as e:
+        print(f"fricjam {args.command}: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
