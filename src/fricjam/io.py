@@ -98,6 +98,11 @@ def load_packing(path):
         schema = int(f.attrs["schema"])
         if schema != SCHEMA:
             raise ValueError(f"{str(path)!r} has packing schema {schema}; this fricjam reads schema {SCHEMA}")
+        missing = [k for k in Packing.ARRAYS if k not in f] + \
+            [k for k in ("law", "protocol", "convergence", "shape", "seed") if k not in f.attrs]
+        if missing:
+            raise ValueError(f"{str(path)!r} is missing {', '.join(map(repr, missing))}: "
+                             "truncated or corrupt packing file")
         try:
             arrays = {name: f[name][()] for name in Packing.ARRAYS}
             scalars = {k: f.attrs[k] for k in ("density", "pressure_target", "pressure", "phi")}
@@ -111,7 +116,7 @@ def load_packing(path):
                 version=str(f.attrs["fricjam_version"]),
                 **{k: float(v) for k, v in scalars.items()},
             )
-        except KeyError as e:
-            raise ValueError(f"{str(path)!r} is missing {e.args[0]!r}: truncated or corrupt packing file") from None
+        except (KeyError, TypeError, json.JSONDecodeError) as e:
+            raise ValueError(f"{str(path)!r} is a corrupt packing file: {e}") from None
 
 

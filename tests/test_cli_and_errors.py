@@ -1,0 +1,129 @@
+"""Command line, bad input and crash safety of the output."""
+
+import json
+import math
+
+import h5py
+import numpy as np
+import pytest
+
+import fricjam
+from fricjam import cli
+
+
+def run(capsys, *argv):
+    code = cli.main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_pack_and_info_json(tmp_path, capsys):
+    code, out, err = run(capsys, "pack", "--n", "64", "--mu", "inf", "--pressure", "1e-3",
+                         "--pressure", "5e-3", "--seed", "1", "--out", str(tmp_path), "--json", "--quiet")
+    assert code == 0, err
+    rows = json.loads(out)["packings"]
+    assert [r["pressure_target"] for r in rows] == [1e-3, 5e-3]
+    assert all(r["converged"] and r["mu"] == "inf" for r in rows)
+    files = sorted(tmp_path.glob("*.h5"))
+    assert [f.name for f in files] == ["n64_muinf_p0.001_s1.h5", "n64_muinf_p0.005_s1.h5"]
+    code, out, _ = run(capsys, "info", str(files[0]), "--json")
+    assert code == 0
+    info = json.loads(out)
+    assert info["n"] == 64 and info["pressure"] == pytest.approx(1e-3, rel=1e-3)
+    code, out, _ = run(capsys, "info", str(files[0]))
+    assert "converged=True" in out
+
+
+def test_help_for_every_command(capsys):
+    for argv in (["--help"], ["pack", "--help"], ["info", "--help"]):
+        with pytest.raises(SystemExit) as e:
+            cli.main(argv)
+        assert e.value.code == 0
+        assert "usage" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["--n", "1"], "n must be >= 2"),
+    (["--n", "8"], "n=8 is too small"),
+    (["--pressure", "0"], "pressure must be a positive"),
+    (["--pressure=-1e-3"], "pressure must be a positive"),
+    (["--pressure", "nan"], "pressure must be a positive"),
+    (["--mu=-0.5"], "mu must be a number >= 0"),
+    (["--mu", "nan"], "mu must be a number >= 0"),
+    (["--distribution", "gauss"], "invalid choice"),
+    (["--bogus"], "unrecognized arguments"),
+])
+def test_bad_pack_input_is_named_and_writes_nothing(tmp_path, capsys, argv, needle):
+    out = tmp_path / "out"
+    try:
+        code = cli.main(["pack", "--out", str(out), "--quiet"] + argv)
+    except SystemExit as e:  # argparse rejects before any work
+        code = e.code
+    err = capsys.readouterr().err
+    assert code == 2
+    assert needle in err
+    assert not out.exists()
+
+
+def test_bad_api_input():
+    with pytest.raises(ValueError, match="n must be"):
+        fricjam.prepare(1, 0.5, 1e-3)
+    with pytest.raises(ValueError, match="pressure"):
+        fricjam.prepare(64, 0.5, 0.0)
+    with pytest.raises(ValueError, match="pressure"):
+        fricjam.prepare(64, 0.5, [1e-3, math.nan])
+    with pytest.raises(ValueError, match="mu"):
+        fricjam.prepare(64, -1.0, 1e-3)
+    with pytest.raises(ValueError, match="seed"):
+        fricjam.prepare(64, 0.5, 1e-3, seed=-3)
+    with pytest.raises(ValueError, match="relax"):
+        fricjam.Protocol(relax="newton")
+    with pytest.raises(ValueError, match="distribution"):
+        fricjam.Protocol(distribution="lognormal")
+    with pytest.raises(ValueError, match="shape"):
+        fricjam.Protocol(shape="cube")
+    with pytest.raises(ValueError, match="gamma"):
+        fricjam.Protocol(gamma=-1.0)
+    with pytest.raises(ValueError, match="force"):
+        fricjam.Tolerances(force=0)
+    with pytest.raises(TypeError):
+        fricjam.Protocol(phi0=0.4, unknown=1)
+
+
+def test_unreadable_files(tmp_path, capsys):
+    junk = tmp_path / "junk.h5"
+    junk.write_text("not hdf5")
+    code, _, err = run(capsys, "info", str(junk))
+    assert code == 2 and "not a readable HDF5 file" in err
+    code, _, err = run(capsys, "info", str(tmp_path / "missing.h5"))
+    assert code == 2 and "does not exist" in err
+    other = tmp_path / "other.h5"
+    with h5py.File(other, "w") as f:
+        f["x"] = np.zeros(3)
+    with pytest.raises(ValueError, match="not a fricjam packing"):
+        fricjam.load_packing(other)
+
+
+def test_truncated_file_is_reported(tmp_path, frictional_packing):
+    path = frictional_packing.save(tmp_path / "p.h5")
+    with h5py.File(path, "a") as f:
+        del f["f_n"]
+    with pytest.raises(ValueError, match="missing 'f_n'"):
+        fricjam.load_packing(path)
+
+
+def test_killed_writer_leaves_no_file(tmp_path, frictional_packing, monkeypatch):
+    """A failure in the middle of writing leaves neither the final file nor the temporary one."""
+    calls = {"n": 0}
+    real = h5py.Group.create_dataset
+
+    def failing(self, name, **kw):
+        calls["n"] += 1
+        if calls["n"] == 5:
+            raise KeyboardInterrupt("killed")
+        return real(self, name, **kw)
+
+    monkeypatch.setattr(h5py.Group, "create_dataset", failing)
+    with pytest.raises(KeyboardInterrupt):
+        frictional_packing.save(tmp_path / "p.h5")
+    assert list(tmp_path.iterdir()) == []
