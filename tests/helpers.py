@@ -11,7 +11,7 @@ def control(dt, gamma=0.0, mode=MODE_MD, skin=0.3):
     """Plain dynamics at a fixed time step, no inflation, no drag by default."""
     return Control(mode=mode, gamma=gamma, gamma_r=gamma, dt_fixed=dt, c_dt=0.15, c_fire=0.5,
                    rate_floor=1e-30, skin=skin, inflate=False, p_target=1.0, p_switch=0.01,
-                   rate_fast=0.0, rate_slow=0.0, p_norm=1.0, fire_nmin=5, fire_finc=1.1,
+                   rate_fast=0.0, rate_slow=0.0, fire_nmin=5, fire_finc=1.1,
                    fire_fdec=0.5, fire_alpha0=0.1, fire_falpha=0.99)
 
 

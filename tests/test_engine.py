@@ -92,6 +92,8 @@ def test_every_step_of_a_compressed_frictional_run(mu):
         # l = R - delta/2, so l_i + l_j = r: the stress tensor is symmetric up to sum(torques)
         assert np.allclose(c["lever"].sum(axis=1), c["distance"], rtol=1e-14)
         sig = e.stress(c)
+        # the pressure the stepper feeds back on is the virial one: tr(sigma) / (2 E_eff <D>)
+        assert e.pressure == pytest.approx(0.5 * np.trace(sig) / e.mean_diameter, rel=1e-12)
         # sigma_xy - sigma_yx = -(1/A) sum_c r f_t = (1/A) sum_i tau_i
         assert sig[0, 1] - sig[1, 0] == pytest.approx(e.torque.sum() / e.area, abs=1e-12 * abs(sig[0, 0]))
     if mu == 0.1:

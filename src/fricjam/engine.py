@@ -194,7 +194,8 @@ class Engine:
         remaining = int(n_steps)
         while remaining > 0:
             start = self.sc[S_STEPS]
-            status = advance(self.state, control, law, self.inv_ci, self.cell, self.cell_inv,
+            p_norm = 1.0 / (2.0 * self.area * self.law.e_eff * 2.0 * self.r0.mean())
+            status = advance(self.state, control, law, self.inv_ci, self.cell, self.cell_inv, p_norm,
                              self.sc, remaining)
             remaining -= int(self.sc[S_STEPS] - start)
             if status == OVERFLOW:
@@ -219,6 +220,26 @@ class Engine:
         self.sc[S_FIRE_NPOS] = 0.0
         if control.mode != MODE_MD and control.dt_fixed <= 0:
             self.sc[S_DT] = self.sc[S_FIRE_DT]
+
+    def rescaled(self):
+        """A new engine with every length divided by the radius scale (mean diameter <D0>).
+
+        Positions, cell and radii scale by 1/s, forces (and the stored tangential force) by 1/s^2,
+        time by 1/s: velocities are unchanged and angular velocities scale by s.  The
+        dimensionless pressure p / (E_eff <D>) and the ratios f_t / f_n are invariant.
+        """
+        s = self.scale
+        k = self.n_pairs
+        hist = self.hist[:k].copy()
+        hist[:, 0] /= s * s
+        hist[:, 1:] /= s
+        pairs = np.stack([self.pi[:k], self.pj[:k]], axis=1)
+        e = Engine(_box.wrap(self.pos / s, self.cell / s), self.r0, self.cell / s, self.law,
+                   shape=self.shape, density=self.density, skin=self.skin / (2.0 * self.r0.mean()),
+                   angles=self.theta, velocities=self.vel, angular_velocities=self.omega * s,
+                   pairs=pairs, history=hist)
+        e.evaluate()
+        return e
 
     # -- observables --------------------------------------------------------------------------
     @property

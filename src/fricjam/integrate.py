@@ -60,7 +60,6 @@ class Control(NamedTuple):
     p_switch: float  # below p_switch * p_target: inflate at rate_fast
     rate_fast: float  # inflation rate in the dilute state [1/t0]
     rate_slow: float  # feedback gain near the target [1/t0]
-    p_norm: float  # p = virial * p_norm / s  (= 1 / (2 A E_eff <D0>))
     fire_nmin: int
     fire_finc: float
     fire_fdec: float
@@ -84,7 +83,7 @@ def _rebuild(pos, radii, h, hinv, skin, pi, pj, hist, n_pairs, spi, spj, shist, 
 
 
 @njit
-def _finish_step(st, ctl, law, inv_ci, h, hinv, sc):
+def _finish_step(st, ctl, law, inv_ci, h, hinv, p_norm, sc):
     """Forces, implicit half kick, FIRE and the next time step (steps 4-7)."""
     (pos, vel, theta, omega, force, torque, stiff, du, dth, r0, radii, inv_m0, inv_i0, xb,
      pi, pj, hist, spi, spj, shist, record) = st
@@ -95,7 +94,7 @@ def _finish_step(st, ctl, law, inv_ci, h, hinv, sc):
     virial, ncont = contact_forces(pos, du, dth, radii, h, hinv, pi, pj, n_pairs, hist, law, inv_ci,
                                    force, torque, stiff, False, record)
     sc[S_VIRIAL] = virial
-    sc[S_PRESSURE] = virial * ctl.p_norm / s
+    sc[S_PRESSURE] = virial * p_norm / s
     sc[S_CONTACTS] = ncont
     inv_s3 = 1.0 / (s * s * s)
     inv_s5 = inv_s3 / (s * s)
@@ -155,7 +154,7 @@ def _finish_step(st, ctl, law, inv_ci, h, hinv, sc):
 
 
 @njit
-def advance(st, ctl, law, inv_ci, h, hinv, sc, n_steps):
+def advance(st, ctl, law, inv_ci, h, hinv, p_norm, sc, n_steps):
     """Run up to ``n_steps`` steps in place.
 
     Parameters
@@ -170,6 +169,8 @@ def advance(st, ctl, law, inv_ci, h, hinv, sc, n_steps):
         1 / c_I.
     h, hinv : ndarray, shape (2, 2)
         Cell matrix and inverse.
+    p_norm : float
+        ``1 / (2 A E_eff <D0>)``: the pressure p / (E_eff <D>) is ``virial * p_norm / s``.
     sc : ndarray, shape (N_SCALARS,)
         Scalar state, updated in place.
     n_steps : int
@@ -194,7 +195,7 @@ def advance(st, ctl, law, inv_ci, h, hinv, sc, n_steps):
         sc[S_SCALE_BUILD] = sc[S_SCALE]
         sc[S_BUILDS] += 1.0
         sc[S_PENDING] = 0.0
-        _finish_step(st, ctl, law, inv_ci, h, hinv, sc)
+        _finish_step(st, ctl, law, inv_ci, h, hinv, p_norm, sc)
         sc[S_STEPS] += 1.0
         n_steps -= 1
     for _ in range(n_steps):
@@ -244,6 +245,6 @@ def advance(st, ctl, law, inv_ci, h, hinv, sc, n_steps):
             sc[S_NPAIRS] = count
             sc[S_SCALE_BUILD] = s
             sc[S_BUILDS] += 1.0
-        _finish_step(st, ctl, law, inv_ci, h, hinv, sc)
+        _finish_step(st, ctl, law, inv_ci, h, hinv, p_norm, sc)
         sc[S_STEPS] += 1.0
     return 0

@@ -228,7 +228,6 @@ def _control(engine, protocol, p_target, law, mode, inflate):
                    dt_fixed=0.0, c_dt=protocol.c_dt, c_fire=protocol.c_fire, rate_floor=rate_floor,
                    skin=engine.skin, inflate=inflate, p_target=p_target, p_switch=protocol.p_switch,
                    rate_fast=protocol.rate_fast, rate_slow=rate_slow,
-                   p_norm=1.0 / (2.0 * engine.area * law.e_eff * 2.0 * engine.r0.mean()),
                    fire_nmin=5, fire_finc=1.1, fire_fdec=0.5, fire_alpha0=0.1, fire_falpha=0.99)
 
 
@@ -446,17 +445,7 @@ def _make_one(run, p_target, seed, meta):
 def _to_packing(e, run, p_target, seed, meta, reason, corrections, stable, wall):
     """Rescale the engine state to <D> = 1 and freeze it into a Packing with diagnostics."""
     s = e.scale
-    pos = _box.wrap(e.pos / s, e.cell / s)
-    k = e.n_pairs
-    hist = e.hist[:k].copy()
-    hist[:, 0] /= s * s
-    hist[:, 1] /= s
-    hist[:, 2] /= s
-    pairs = np.stack([e.pi[:k], e.pj[:k]], axis=1)
-    final = Engine(pos, e.r0, e.cell / s, e.law, shape=e.shape, density=e.density,
-                   skin=run.protocol.skin, angles=e.theta, velocities=e.vel,
-                   angular_velocities=e.omega * s, pairs=pairs, history=hist)
-    final.evaluate()
+    final = e.rescaled()
     res = residuals(final, p_target, e.law.frictional)
     c = final.contacts()
     tol = run.tol
