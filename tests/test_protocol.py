@@ -108,3 +108,12 @@ def test_continuing_a_packing_keeps_it_static(frictional_packing):
     assert np.array_equal(e.contacts()["pairs"], pk.contact_pairs)
     res = residuals(e, pk.pressure_target, True)
     assert res["force_residual"] < 1e-6
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mu", [0.0, 0.1, 1.0, math.inf])
+def test_converges_at_low_pressure_n256(mu):
+    """Slow validation: N = 256 at p = 1e-4, the regime of the paper's soft packings."""
+    pk = fricjam.prepare(256, mu, 1e-4, seed=7)
+    assert pk.converged, pk.convergence.reason
+    check_criteria(pk)
