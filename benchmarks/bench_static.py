@@ -19,7 +19,6 @@ import time
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
 
 import fricjam  # noqa: E402
 from fricjam.integrate import MODE_MD, Control  # noqa: E402

@@ -175,7 +175,7 @@ def test_virial_pressure_is_minus_dU_dA(frictionless_packing):
         return e.elastic_energy(), e
 
     h = 1e-6
-    (u_plus, ep), (u_minus, em) = energy(1 + h), energy(1 - h)
+    (u_plus, _ep), (u_minus, _em) = energy(1 + h), energy(1 - h)
     a0 = box.area(pk.cell)
     dudA = (u_plus - u_minus) / (a0 * ((1 + h) ** 2 - (1 - h) ** 2))
     _, e = energy(1.0)
@@ -194,3 +194,23 @@ def test_history_survives_rebuilds(frictional_packing):
     assert np.array_equal(c["f_t"], pk.f_t) and np.any(pk.f_t != 0)
     e._build()  # a forced rebuild
     assert np.array_equal(e.contacts()["f_t"], pk.f_t)
+
+
+def test_pair_list_overflow_is_recovered_bit_for_bit():
+    """A pair list that outgrows its arrays mid-run is reallocated; the trajectory is unchanged."""
+    pr = Protocol()
+
+    def trajectory(capacity):
+        e = _start(64, fricjam.ContactLaw(mu=0.5), pr, 3)
+        if capacity:
+            e._allocate(e.n_pairs + capacity)  # almost no headroom
+        start = e.pi.shape[0]
+        for _ in range(30):
+            e.run(400, _control(e, pr, 1e-2, e.law, MODE_MD, True))
+        return e, start
+
+    (tight, start), (roomy, _) = trajectory(2), trajectory(0)
+    assert tight.pi.shape[0] > start  # the tight run overflowed and grew
+    assert tight.n_builds == roomy.n_builds and tight.n_pairs > 64
+    assert np.array_equal(tight.pos, roomy.pos) and np.array_equal(tight.omega, roomy.omega)
+    assert np.array_equal(tight.hist[:tight.n_pairs], roomy.hist[:roomy.n_pairs])

@@ -51,17 +51,6 @@ def strained(cell, eps):
     return (np.eye(2) + np.asarray(eps, dtype=np.float64)) @ cell
 
 
-def widths(cell):
-    """Perpendicular widths of the cell between opposite faces, shape (2,) [length].
-
-    ``widths[a]`` is the spacing of the planes of constant fractional coordinate ``s_a``; the
-    cell list uses it to size its bins, and a particle interacts with its own image if the
-    cutoff exceeds half of it.
-    """
-    a = area(cell)
-    return np.array([a / np.linalg.norm(cell[:, 1]), a / np.linalg.norm(cell[:, 0])])
-
-
 def wrap(positions, cell):
     """Positions mapped into the primary cell, shape (N, 2).
 

@@ -42,8 +42,6 @@ import math
 from dataclasses import asdict, dataclass
 from typing import NamedTuple
 
-import numpy as np
-
 from ._jit import njit
 
 #: Tangential update rules, by name, with their kernel codes.
@@ -249,16 +247,3 @@ def tangential_update(hist, a, k_t, dxi, f_n, law):
     hist[H_XI] = xi
     hist[H_A] = a
     return f_t, sliding
-
-
-def rstar(ri, rj):
-    """Effective radius R_i R_j / (R_i + R_j) (numpy, elementwise) [length]."""
-    return ri * rj / (ri + rj)
-
-
-def coulomb_ok(f_t, f_n, mu, rtol=1e-12):
-    """Elementwise check of the Coulomb condition |f_t| <= mu f_n (to relative round-off)."""
-    f_t = np.asarray(f_t)
-    if math.isinf(mu):
-        return np.ones(f_t.shape, dtype=bool)
-    return np.abs(f_t) <= mu * np.asarray(f_n) * (1.0 + rtol)

@@ -16,8 +16,8 @@ from .forces import (N_RECORD, R_DELTA, R_FN, R_FT, R_KN, R_KT, R_LI, R_LJ, R_NX
                      R_SLIDE, contact_forces, elastic_energy)
 from .grains import INERTIA_FACTOR, check_shape, masses
 from .integrate import (MODE_MD, N_SCALARS, S_BUILDS, S_CONTACTS, S_DT, S_FIRE_ALPHA, S_FIRE_DT,
-                        S_FIRE_NPOS, S_NEEDED, S_NPAIRS, S_PENDING, S_PRESSURE, S_RATE,
-                        S_SCALE, S_SCALE_BUILD, S_STEPS, S_TIME, S_VIRIAL, Control, advance)
+                        S_FIRE_NPOS, S_NEEDED, S_NPAIRS, S_PRESSURE, S_RATE,
+                        S_SCALE, S_SCALE_BUILD, S_STEPS, S_TIME, S_VIRIAL, advance)
 from .neighbors import OVERFLOW, build_pairs, remap_history
 
 
@@ -93,22 +93,18 @@ class Engine:
 
     # -- arrays -------------------------------------------------------------------------------
     def _allocate(self, capacity):
-        old = getattr(self, "pi", None)
+        """(Re)allocate the pair arrays, keeping the current list and its history."""
+        k = int(self.sc[S_NPAIRS])
+        old = (self.pi[:k], self.pj[:k], self.hist[:k]) if hasattr(self, "pi") else None
         self.pi = np.zeros(capacity, dtype=np.int64)
         self.pj = np.zeros(capacity, dtype=np.int64)
         self.hist = np.zeros((capacity, N_HISTORY))
         if old is not None:
-            k = int(self.sc[S_NPAIRS])
-            self.pi[:k], self.pj[:k], self.hist[:k] = old[:k], self._old_pj[:k], self._old_hist[:k]
+            self.pi[:k], self.pj[:k], self.hist[:k] = old
         self.spi = np.zeros(capacity, dtype=np.int64)
         self.spj = np.zeros(capacity, dtype=np.int64)
         self.shist = np.zeros((capacity, N_HISTORY))
         self.record = np.zeros((capacity, N_RECORD))
-
-    def _grow(self, needed):
-        self._old_pj, self._old_hist = self.pj, self.hist
-        self._allocate(int(needed * 1.25) + 64)
-        del self._old_pj, self._old_hist
 
     def _build(self):
         while True:
@@ -116,7 +112,6 @@ class Engine:
                                         self.spi, self.spj)
             if status != OVERFLOW:
                 break
-            self.sc[S_NPAIRS] = 0
             self._allocate(int(count * 1.25) + 64)
         remap_history(self.pi, self.pj, self.hist, int(self.sc[S_NPAIRS]), self.spi, self.spj,
                       self.shist, count)
@@ -199,7 +194,7 @@ class Engine:
                              self.sc, remaining)
             remaining -= int(self.sc[S_STEPS] - start)
             if status == OVERFLOW:
-                self._grow(self.sc[S_NEEDED])
+                self._allocate(int(self.sc[S_NEEDED] * 1.25) + 64)
 
     def _init_dt(self, control):
         rate = max(self.sc[S_RATE], control.rate_floor)

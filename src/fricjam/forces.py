@@ -8,8 +8,6 @@ per-contact data.
 
 import math
 
-import numpy as np
-
 from ._jit import njit
 from .box import min_image
 from .contact import H_A, H_FT, H_XI, hertz, hertz_energy, lever_arms, tangential_update
@@ -145,8 +143,3 @@ def elastic_energy(pos, radii, h, hinv, pi, pj, n_pairs, law):
         if r2 < rsum * rsum:
             u += hertz_energy(rsum - math.sqrt(r2), radii[i] * radii[j] / rsum, law)
     return u
-
-
-def empty_record(capacity):
-    """A zeroed per-pair record array, shape (capacity, N_RECORD)."""
-    return np.zeros((capacity, N_RECORD))

@@ -29,7 +29,6 @@ stopped and resumed between calls with bit-identical results.
 import math
 from typing import NamedTuple
 
-import numpy as np
 
 from ._jit import njit
 from .box import wrap_inplace

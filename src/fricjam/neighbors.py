@@ -42,6 +42,19 @@ def _cell_grid(h, hinv, pos, cutoff):
 
 
 @njit
+def _try_pair(pos, radii, h, hinv, skin, i, j, pi, pj, count):
+    """Append (i, j) if closer than R_i + R_j + skin (while capacity lasts); the new count."""
+    dx, dy = min_image(pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], h, hinv)
+    rc = radii[i] + radii[j] + skin
+    if dx * dx + dy * dy < rc * rc:
+        if count < pi.shape[0]:
+            pi[count] = i
+            pj[count] = j
+        count += 1
+    return count
+
+
+@njit
 def build_pairs(pos, radii, h, hinv, skin, pi, pj):
     """Fill ``pi, pj`` with the sorted half list of pairs closer than R_i + R_j + skin.
 
@@ -75,13 +88,7 @@ def build_pairs(pos, radii, h, hinv, skin, pi, pj):
     if n0 < 3 or n1 < 3:
         for i in range(n):
             for j in range(i + 1, n):
-                dx, dy = min_image(pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], h, hinv)
-                rc = radii[i] + radii[j] + skin
-                if dx * dx + dy * dy < rc * rc:
-                    if count < cap:
-                        pi[count] = i
-                        pj[count] = j
-                    count += 1
+                count = _try_pair(pos, radii, h, hinv, skin, i, j, pi, pj, count)
         return count, OK if count <= cap else OVERFLOW
     ncell = n0 * n1
     head = np.full(ncell, -1, dtype=np.int64)
@@ -99,13 +106,7 @@ def build_pairs(pos, radii, h, hinv, skin, pi, pj):
                 j = head[k]
                 while j >= 0:
                     if j > i:
-                        dx, dy = min_image(pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], h, hinv)
-                        rc = radii[i] + radii[j] + skin
-                        if dx * dx + dy * dy < rc * rc:
-                            if count < cap:
-                                pi[count] = i
-                                pj[count] = j
-                            count += 1
+                        count = _try_pair(pos, radii, h, hinv, skin, i, j, pi, pj, count)
                     j = nxt[j]
         if count <= cap:  # insertion sort of i's partners (a handful) for a sorted list
             for a in range(start + 1, count):
