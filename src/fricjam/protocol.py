@@ -197,10 +197,12 @@ def validate(n, mu, pressures, seed, protocol, tolerances, law=None):
     # the final box must hold a grain and its neighbours without self-interaction
     dmax = protocol.dmax / (0.5 * (protocol.dmin + protocol.dmax)) if protocol.distribution == "uniform" \
         else 2 * protocol.size_ratio / (1 + protocol.size_ratio)
-    side = math.sqrt(n * math.pi / 4 / 0.9)
-    if side < 3 * (dmax + protocol.skin):
+    side = math.sqrt(n * math.pi / 4 / 0.9)  # at phi = 0.9, beyond any jammed state
+    need = 3 * (dmax + protocol.skin)
+    if side < need:
+        n_min = math.ceil(need**2 * 0.9 * 4 / math.pi)
         raise ValueError(f"n={n} is too small: the periodic box (side ~{side:.2f} <D>) must be at least "
-                         f"3 x (largest diameter + skin) = {3 * (dmax + protocol.skin):.2f}; use n >= 16")
+                         f"3 x (largest diameter + skin) = {need:.2f} wide; use n >= {n_min}")
     return law, ps
 
 
@@ -369,7 +371,8 @@ def prepare(n, mu, pressure, seed=0, *, law=None, protocol=None, tolerances=None
     Parameters
     ----------
     n : int
-        Number of grains (>= 16 so that the periodic box is wider than three grain diameters).
+        Number of grains (>= 22 with the default sizes and skin, so that the periodic box is
+        wider than three times the largest diameter plus the skin).
     mu : float
         Coulomb friction coefficient (0 <= mu <= inf); ignored if ``law`` is given.
     pressure : float or sequence of float
