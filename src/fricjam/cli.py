@@ -130,6 +130,10 @@ def _cmd_info(args):
 
 
 def build_parser():
+    from .contact import LEVER_ARMS, TANGENTIAL
+    from .grains import DISTRIBUTIONS, INERTIA_FACTOR
+    from .protocol import RELAX_METHODS
+
     p = argparse.ArgumentParser(prog="fricjam", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"fricjam {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
@@ -145,14 +149,14 @@ def build_parser():
     pk.add_argument("--out", default="packings", help="output directory (default ./packings)")
     pk.add_argument("--ladder", action="store_true",
                     help="one trajectory through the ascending pressures instead of independent preparations")
-    pk.add_argument("--distribution", choices=["uniform", "bidisperse"], default="uniform",
+    pk.add_argument("--distribution", choices=DISTRIBUTIONS, default="uniform",
                     help="diameters uniform in [0.8, 1.2] (default) or a 50:50 1:1.4 mix")
-    pk.add_argument("--shape", choices=["sphere", "disc"], default="sphere", help="mass model (default sphere)")
-    pk.add_argument("--tangential", choices=["mindlin_rescale/force", "mindlin/force", "mindlin"],
+    pk.add_argument("--shape", choices=list(INERTIA_FACTOR), default="sphere", help="mass model (default sphere)")
+    pk.add_argument("--tangential", choices=list(TANGENTIAL),
                     default="mindlin_rescale/force", help="tangential spring rule")
-    pk.add_argument("--lever-arm", choices=["overlap", "radius", "proportional"], default="overlap",
+    pk.add_argument("--lever-arm", choices=list(LEVER_ARMS), default="overlap",
                     help="lever arm convention (default overlap: R - delta/2)")
-    pk.add_argument("--relax", choices=["fire", "damped"], default="fire", help="relaxation at fixed radii")
+    pk.add_argument("--relax", choices=RELAX_METHODS, default="fire", help="relaxation at fixed radii")
     pk.add_argument("--max-steps", type=_positive(int, "max-steps"), default=3_000_000,
                     help="step budget per packing (default 3e6)")
     pk.add_argument("--quiet", action="store_true", help="no progress display")

@@ -32,9 +32,9 @@ import numpy as np
 
 from . import __version__
 from . import box as _box
-from .contact import ContactLaw
+from .contact import ContactLaw, hertz
 from .engine import Engine, random_sequential_addition
-from .grains import DISTRIBUTIONS, INERTIA_FACTOR, check_shape, diameters
+from .grains import DISTRIBUTIONS, check_shape, diameters, masses
 from .integrate import MODE_FIRE, MODE_MD, Control
 from .network import force_bearing, rattlers
 from .packing import Convergence, Packing
@@ -219,12 +219,11 @@ def _control(engine, protocol, p_target, law, mode, inflate):
     delta_t = (1.4 * p_target) ** (2.0 / 3.0)
     rate_slow = protocol.rate_slow if protocol.rate_slow is not None else \
         protocol.slow_factor * delta_t * _w0(p_target)
-    # stiffness floor for dt in the dilute state: a grain with 4 contacts at the target overlap
-    r = s * 0.5
-    m = (4.0 / 3.0) * math.pi * engine.density * r**3 if engine.shape == "sphere" else \
-        math.pi * engine.density * r**2
-    k = 1.5 * law.hertz_prefactor * law.e_eff * math.sqrt(0.5 * r * delta_t * s)
-    rate_floor = 4 * k * (1 + law.kt_ratio / INERTIA_FACTOR[engine.shape]) / m
+    # stiffness floor for dt in the dilute state: a mean grain (R = s/2, R* = s/4) with 4 contacts
+    # at the target overlap, from the contact law itself
+    m = masses(np.array([0.5 * s]), engine.shape, engine.density)[0][0]
+    k = hertz(delta_t * s, 0.25 * s, law.params())[1]
+    rate_floor = 4 * k * (1 + law.kt_ratio * engine.inv_ci) / m
     fire = mode == MODE_FIRE
     return Control(mode=mode, gamma=0.0 if fire else gamma, gamma_r=0.0 if fire else gamma_r,
                    dt_fixed=0.0, c_dt=protocol.c_dt, c_fire=protocol.c_fire, rate_floor=rate_floor,
@@ -233,8 +232,9 @@ def _control(engine, protocol, p_target, law, mode, inflate):
                    fire_nmin=5, fire_finc=1.1, fire_fdec=0.5, fire_alpha0=0.1, fire_falpha=0.99)
 
 
-def residuals(engine, p_target, frictional):
-    """Convergence measures of the engine's current state (see :class:`Convergence`).
+def residuals(engine, p_target, frictional, contacts=None):
+    """Convergence measures of the engine's current state (see :class:`Convergence`);
+    ``contacts`` is the engine's contact table if already at hand.
 
     Returns
     -------
@@ -242,7 +242,7 @@ def residuals(engine, p_target, frictional):
         ``pressure_error``, ``force_residual``, ``torque_residual``, ``kinetic``, ``rattlers``,
         ``network`` (set of force-bearing non-rattler contact keys i * N + j).
     """
-    c = engine.contacts()
+    c = engine.contacts() if contacts is None else contacts
     n = engine.n
     if len(c["f_n"]) == 0:
         return {"pressure_error": 1.0, "force_residual": math.inf, "torque_residual": math.inf,
@@ -282,8 +282,8 @@ class _Run:
 
     def __init__(self, engine, law, protocol, tol, progress):
         self.engine, self.law, self.protocol, self.tol = engine, law, protocol, tol
-        self.params = law.params()
         self.progress = progress
+        self.relax_mode = MODE_FIRE if protocol.relax == "fire" else MODE_MD
         self.limit = 0
 
     def steps(self, n, control, stage, p_target):
@@ -308,8 +308,7 @@ class _Run:
         """Relax at fixed radii until ``until(residuals)`` holds or the packing unjams
         (p < p_switch p_target); return the residuals."""
         e, pr = self.engine, self.protocol
-        mode = MODE_FIRE if pr.relax == "fire" else MODE_MD
-        ctl = _control(e, pr, p_target, self.law, mode, False)
+        ctl = _control(e, pr, p_target, self.law, self.relax_mode, False)
         e.reset_fire(ctl)
         while True:
             self.steps(pr.chunk, ctl, "relax", p_target)
@@ -337,8 +336,7 @@ class _Run:
                     continue
                 # window: the criteria and the network must persist
                 net = res["network"]
-                ctl = _control(e, pr, p_target, self.law,
-                               MODE_FIRE if pr.relax == "fire" else MODE_MD, False)
+                ctl = _control(e, pr, p_target, self.law, self.relax_mode, False)
                 done = 0
                 while done < tol.window:
                     k = min(pr.chunk, tol.window - done)
@@ -449,8 +447,8 @@ def _to_packing(e, run, p_target, seed, meta, reason, corrections, stable, wall)
     """Rescale the engine state to <D> = 1 and freeze it into a Packing with diagnostics."""
     s = e.scale
     final = e.rescaled()
-    res = residuals(final, p_target, e.law.frictional)
     c = final.contacts()
+    res = residuals(final, p_target, e.law.frictional, c)
     tol = run.tol
     converged = bool(stable and _meets(res, tol) and res["kinetic"] < tol.kinetic)
     if stable and not converged:
