@@ -1,4 +1,4 @@
-"""Command-line interface: ``fricjam pack`` and ``fricjam info``.
+"""Command-line interface: ``fricjam pack``, ``info``, ``modes`` and ``dos``.
 
 Exit codes: 0 success; 2 bad input (nothing written); 3 a packing did not converge (it is still
 written, flagged ``converged = False``).
@@ -10,6 +10,8 @@ import math
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 from . import __version__
 
@@ -121,12 +123,150 @@ def _cmd_info(args):
         print(f"{s['file']}")
         print(f"  N={s['n']}  mu={s['mu']}  shape={s['shape']}  seed={s['seed']}  fricjam {s['version']}")
         print(f"  p={s['pressure']:.6g} (target {s['pressure_target']:g})  phi={s['phi']:.5f}  "
-              f"contacts={s['contacts']}  z_all={s['z_all']:.4f}  rattlers={s['rattlers']}  "
-              f"mobilized={s['mobilized_fraction']:.3f}")
+              f"contacts={s['contacts']}  z={s['z']:.4f}  z_all={s['z_all']:.4f}  "
+              f"rattlers={s['rattlers']}  mobilized={s['mobilized_fraction']:.3f}  "
+              f"dz={s['delta_z']:.4f}")
         print(f"  converged={s['converged']} ({c['reason']}): |p/p_t-1|={c['pressure_error']:.1e}  "
               f"force={c['force_residual']:.1e}  torque={c['torque_residual']:.1e}  "
               f"kinetic={c['kinetic']:.1e}  steps={c['steps']}  wall={c['wall']:.2f}s")
     return 0
+
+
+def _load_inputs(files, args):
+    """Read packing and modes files, checking everything before any computation.
+
+    Returns a list of (path, Packing or None, list of Modes or None).
+    """
+    from .dynamical import check_converged, check_options
+    from .io import FORMAT, MODES_FORMAT, file_format, load_modes, load_packing
+
+    check_options(args.variant, args.friction, args.mobilized)
+    inputs = []
+    for f in files:
+        kind = file_format(f)
+        if kind == FORMAT:
+            pk = load_packing(f)
+            check_converged(pk, args.force)
+            inputs.append((f, pk, None))
+        elif kind == MODES_FORMAT and getattr(args, "accept_modes", False):
+            inputs.append((f, None, load_modes(f)))
+        else:
+            raise ValueError(f"{f!r} is not a fricjam packing{' or modes' if getattr(args, 'accept_modes', False) else ''} file")
+    return inputs
+
+
+def _compute_modes(inputs, args):
+    """Modes of every input, with a log line per packing on stderr."""
+    from .modes import vibrational_modes
+
+    todo = sum(pk is not None for _, pk, _ in inputs)
+    out, done = [], 0
+    for f, pk, modes in inputs:
+        if pk is None:
+            out.extend(modes)
+            continue
+        done += 1
+        t0 = time.perf_counter()
+        m = vibrational_modes(pk, args.variant, args.friction, args.mobilized, k=args.k,
+                              vectors=args.vectors, force=args.force, source=str(f))
+        if not args.quiet:
+            print(f"[modes {done}/{todo}] {f}: {m.n_dof} dof in {time.perf_counter() - t0:.1f} s",
+                  file=sys.stderr)
+        out.append(m)
+    return out
+
+
+def _cmd_modes(args):
+    from .io import save_modes
+
+    inputs = _load_inputs(args.files, args)
+    if args.out:
+        out = Path(args.out)
+        if not out.parent.is_dir():
+            raise FileNotFoundError(f"output directory {str(out.parent)!r} does not exist")
+    modes = _compute_modes(inputs, args)
+    if args.out:
+        save_modes(modes, args.out)
+    rows = [m.summary() for m in modes]
+    if args.json:
+        json.dump({"modes": rows, "file": args.out}, sys.stdout, indent=2)
+        print()
+        return 0
+    for s in rows:
+        net = s["network"]
+        print(f"{s['source']}: mu={s['mu']} p={s['pressure']:.4g} N'={net['grains']} "
+              f"z={net['z']:.4f} dz={net['delta_z']:.4f} n_dof={s['n_dof']} modes={s['modes']} "
+              f"zero={s['zero_modes']} negative={s['negative_modes']} "
+              f"omega=[{s['omega_min']:.4g}, {s['omega_max']:.4g}] "
+              f"max|Im|/|lam|={s['max_imag_ratio']:.1e}")
+    if args.out:
+        print(f"wrote {args.out}")
+    return 0
+
+
+def _cmd_dos(args):
+    from .dos import density_of_states
+    from .plotting import plot_dos, save_figure
+
+    args.accept_modes = True
+    inputs = _load_inputs(args.files, args)
+    if args.plot and not Path(args.plot).parent.is_dir():
+        raise FileNotFoundError(f"output directory {str(Path(args.plot).parent)!r} does not exist")
+    groups = {}
+    for m in _compute_modes(inputs, args):
+        key = (str(m.meta["mu"]), m.meta["pressure_target"], m.meta["variant"],
+               m.meta["friction"], m.meta["mobilized"])
+        groups.setdefault(key, []).append(m)
+    states = [density_of_states(g, scale=not args.unscaled) for g in groups.values()]
+    labels = [f"mu={k[0]}, p={k[1]:g}" + (f", {k[3]}" if k[3] != "packing" else "") for k in groups]
+    rows = []
+    for state, label in zip(states, labels):
+        edges, density = state.histogram(bin_width=args.bin_width)
+        rows.append({**state.summary(), "label": label, "edges": edges.tolist(),
+                     "density": density.tolist()})
+    if args.plot:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(9.0, 3.6), layout="constrained")
+        left, right = fig.subplots(1, 2)
+        plot_dos(states, ax=left, labels=labels, bin_width=args.bin_width)
+        plot_dos(states, ax=right, labels=labels, integrated=True)
+        save_figure(left, args.plot)
+    if args.json:
+        json.dump({"states": rows, "plot": args.plot}, sys.stdout, indent=2)
+        print()
+        return 0
+    for row in rows:
+        d = np.asarray(row["density"])
+        print(f"{row['label']}: {row['n_packings']} packings, {row['n_modes']} modes, "
+              f"max D = {d.max():.3f}, omega range [{row['edges'][0]:.3g}, {row['edges'][-1]:.3g}]"
+              f"{' (scaled by p^1/6)' if row['scaled'] else ''}")
+    if args.plot:
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def _add_analysis_options(parser):
+    from .dynamical import MOBILIZED, VARIANTS
+    from .network import FRICTION_MODES
+
+    parser.add_argument("--variant", choices=VARIANTS, default="leiden",
+                        help="matrix terms: leiden (k_n, k_t, -f_n/r; default), full (adds the "
+                        "non-symmetric f_t terms), unstressed (k_n, k_t)")
+    parser.add_argument("--friction", choices=FRICTION_MODES, default="packing",
+                        help="tangential springs as in the packing (default), on for every contact "
+                        "(mu=0+ of a frictionless packing), or off (translations only)")
+    parser.add_argument("--mobilized", choices=MOBILIZED, default="stick",
+                        help="fully mobilized contacts keep their springs (stick, default) or "
+                        "lose them (slip)")
+    parser.add_argument("--k", type=_positive(int, "k"), default=None,
+                        help="only the lowest K modes (sparse shift-invert); default: all modes "
+                        "(dense) up to 15000 dof")
+    parser.add_argument("--vectors", action="store_true",
+                        help="also compute eigenvectors: participation ratio and rotational weight")
+    parser.add_argument("--force", action="store_true", help="analyse packings that did not converge")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.add_argument("--json", action="store_true", help="print JSON on stdout")
 
 
 def build_parser():
@@ -167,6 +307,25 @@ def build_parser():
     info.add_argument("files", nargs="+", help="packing HDF5 files")
     info.add_argument("--json", action="store_true", help="print JSON")
     info.set_defaults(func=_cmd_info)
+
+    md = sub.add_parser("modes", help="vibrational modes of packings",
+                        description="Eigenfrequencies of the dynamical matrix (translations and "
+                        "rotations, rattlers removed) of each packing.")
+    md.add_argument("files", nargs="+", help="packing HDF5 files")
+    md.add_argument("--out", default=None, help="write all modes to this HDF5 file")
+    _add_analysis_options(md)
+    md.set_defaults(func=_cmd_modes)
+
+    ds = sub.add_parser("dos", help="density of vibrational states",
+                        description="Pooled density of states per (mu, p target, analysis), from "
+                        "packing files (modes computed here) or modes files (fricjam modes --out).")
+    ds.add_argument("files", nargs="+", help="packing or modes HDF5 files")
+    ds.add_argument("--plot", default=None, help="write a figure of D(omega) and I(omega) (png, pdf, svg)")
+    ds.add_argument("--bin-width", type=_positive(float, "bin-width"), default=None,
+                    help="histogram bin width (default 0.05 in omega/p^(1/6))")
+    ds.add_argument("--unscaled", action="store_true", help="do not scale frequencies by p^(1/6)")
+    _add_analysis_options(ds)
+    ds.set_defaults(func=_cmd_dos)
     return p
 
 

@@ -12,8 +12,8 @@ import numpy as np
 from . import box as _box
 from ._jit import njit
 from .contact import N_HISTORY, ContactLaw
-from .forces import (N_RECORD, R_DELTA, R_FN, R_FT, R_KN, R_KT, R_LI, R_LJ, R_NX, R_NY, R_R,
-                     R_SLIDE, contact_forces, elastic_energy)
+from .forces import (N_RECORD, R_DELTA, R_FN, R_FT, R_KN, R_KT, R_LAM_I, R_LAM_J, R_LI, R_LJ,
+                     R_NX, R_NY, R_R, R_SLIDE, contact_forces, elastic_energy)
 from .grains import INERTIA_FACTOR, check_shape, masses
 from .integrate import (MODE_MD, N_SCALARS, S_BUILDS, S_CONTACTS, S_DT, S_FIRE_ALPHA, S_FIRE_DT,
                         S_FIRE_NPOS, S_NEEDED, S_NPAIRS, S_PRESSURE, S_RATE,
@@ -310,7 +310,9 @@ class Engine:
         -------
         dict of ndarray
             ``pairs`` (C, 2), ``overlap``, ``f_n``, ``f_t``, ``k_n``, ``k_t``, ``normal`` (C, 2),
-            ``distance``, ``lever`` (C, 2), ``history`` (C, 3), each over contacts.
+            ``distance``, ``lever`` (C, 2) (l_i, l_j), ``lever_rate`` (C, 2) (d l_i / d r,
+            d l_j / d r), ``sliding``, ``history`` (C, 3), each over contacts.  Lever arms and
+            ``k_t`` are zero for a frictionless law.
         """
         k = int(self.sc[S_NPAIRS])
         hist = self.hist[:k].copy()
@@ -330,6 +332,7 @@ class Engine:
             "normal": rec[sel][:, [R_NX, R_NY]],
             "distance": rec[sel, R_R],
             "lever": rec[sel][:, [R_LI, R_LJ]],
+            "lever_rate": rec[sel][:, [R_LAM_I, R_LAM_J]],
             "sliding": rec[sel, R_SLIDE] > 0,
             "history": hist[sel],
         }

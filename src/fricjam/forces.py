@@ -13,8 +13,9 @@ from .box import min_image
 from .contact import H_A, H_FT, H_XI, hertz, hertz_energy, lever_arms, tangential_update
 
 # columns of the per-pair record written when ``record`` is True
-R_DELTA, R_FN, R_FT, R_KN, R_KT, R_NX, R_NY, R_R, R_LI, R_LJ, R_SLIDE = range(11)
-N_RECORD = 11
+(R_DELTA, R_FN, R_FT, R_KN, R_KT, R_NX, R_NY, R_R, R_LI, R_LJ, R_LAM_I, R_LAM_J,
+ R_SLIDE) = range(13)
+N_RECORD = 13
 
 
 @njit
@@ -50,7 +51,7 @@ def contact_forces(pos, du, dtheta, radii, h, hinv, pi, pj, n_pairs, hist, law, 
         Output sum over the grain's contacts of k_n + k_t / c_I [force / length] (overwritten).
     record : bool
         If True, write per-pair data into ``out`` (columns ``R_*`` of this module).
-    out : ndarray, shape (capacity, 11)
+    out : ndarray, shape (capacity, 13)
         Per-pair record; untouched when ``record`` is False.
 
     Returns
@@ -91,10 +92,12 @@ def contact_forces(pos, du, dtheta, radii, h, hinv, pi, pj, n_pairs, hist, law, 
         k_t = 0.0
         l_i = 0.0
         l_j = 0.0
+        lam_i = 0.0
+        lam_j = 0.0
         sliding = False
         if law.frictional:
             k_t = law.kt_ratio * k_n
-            l_i, l_j, _, _ = lever_arms(radii[i], radii[j], r, delta, law)
+            l_i, l_j, lam_i, lam_j = lever_arms(radii[i], radii[j], r, delta, law)
             # t = (-ny, nx); slip of the contact point of j relative to i
             dxi = (-ny * (du[j, 0] - du[i, 0]) + nx * (du[j, 1] - du[i, 1])
                    - (l_i * dtheta[i] + l_j * dtheta[j]))
@@ -122,6 +125,8 @@ def contact_forces(pos, du, dtheta, radii, h, hinv, pi, pj, n_pairs, hist, law, 
             out[p, R_R] = r
             out[p, R_LI] = l_i
             out[p, R_LJ] = l_j
+            out[p, R_LAM_I] = lam_i
+            out[p, R_LAM_J] = lam_j
             out[p, R_SLIDE] = 1.0 if sliding else 0.0
     return virial, n_contacts
 

@@ -1,6 +1,6 @@
-"""HDF5 storage of packings: one file per packing, float64, bit-exact round trip.
+"""HDF5 storage: packings (one file per packing, float64, bit-exact) and vibrational modes.
 
-Layout (schema version :data:`SCHEMA`):
+Packing layout (schema version :data:`SCHEMA`):
 
 * root attributes: ``format = "fricjam-packing"``, ``schema``, ``fricjam_version``, scalars
   (``shape``, ``density``, ``pressure_target``, ``pressure``, ``phi``, ``seed``), and JSON strings
@@ -8,6 +8,11 @@ Layout (schema version :data:`SCHEMA`):
 * one dataset per array of :class:`fricjam.Packing` (``positions``, ``radii``, ``cell``, ...,
   ``contact_history``, ``stress``), float64 except ``contact_pairs`` (int64), each with a
   ``units`` attribute.
+
+Modes layout (format ``"fricjam-modes"``, schema :data:`MODES_SCHEMA`): one group ``modes_0000``,
+``modes_0001``, ... per packing, with datasets ``eigenvalues``, ``imag`` and, if computed,
+``participation`` and ``rotational_weight``, and attributes ``n_dof``, ``complete``, ``zero_tol``
+and ``meta`` (JSON: packing, analysis options, network summary, source file).
 
 Files are written to a temporary name in the target directory and renamed, so a killed writer
 never leaves a partial file under the final name.
@@ -26,6 +31,8 @@ from .packing import Convergence, Packing
 
 FORMAT = "fricjam-packing"
 SCHEMA = 1
+MODES_FORMAT = "fricjam-modes"
+MODES_SCHEMA = 1
 
 _UNITS = {
     "positions": "<D>", "radii": "<D>", "cell": "<D>", "angles": "rad",
@@ -86,18 +93,7 @@ def load_packing(path):
         If it is not a fricjam packing file of a known schema.
     """
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"packing file {str(path)!r} does not exist")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as e:
-        raise ValueError(f"{str(path)!r} is not a readable HDF5 file: {e}") from None
-    with f:
-        if f.attrs.get("format") != FORMAT:
-            raise ValueError(f"{str(path)!r} is not a fricjam packing file (format attribute missing)")
-        schema = int(f.attrs["schema"])
-        if schema != SCHEMA:
-            raise ValueError(f"{str(path)!r} has packing schema {schema}; this fricjam reads schema {SCHEMA}")
+    with _open(path, FORMAT, SCHEMA, "packing") as f:
         missing = [k for k in Packing.ARRAYS if k not in f] + \
             [k for k in ("law", "protocol", "convergence", "shape", "seed") if k not in f.attrs]
         if missing:
@@ -120,3 +116,89 @@ def load_packing(path):
             raise ValueError(f"{str(path)!r} is a corrupt packing file: {e}") from None
 
 
+
+
+def file_format(path):
+    """The ``format`` attribute of a fricjam HDF5 file ("fricjam-packing" or "fricjam-modes").
+
+    Raises FileNotFoundError or ValueError (naming the file) if it is missing or not HDF5.
+    """
+    path = Path(path)
+    with _open(path, None, None, "fricjam") as f:
+        return str(f.attrs.get("format", ""))
+
+
+def _open(path, fmt, schema, kind):
+    """Open an HDF5 file for reading, checking its format and schema attributes."""
+    if not path.is_file():
+        raise FileNotFoundError(f"{kind} file {str(path)!r} does not exist")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as e:
+        raise ValueError(f"{str(path)!r} is not a readable HDF5 file: {e}") from None
+    if fmt is not None:
+        if f.attrs.get("format") != fmt:
+            f.close()
+            raise ValueError(f"{str(path)!r} is not a fricjam {kind} file (format attribute "
+                             f"{fmt!r} missing)")
+        found = int(f.attrs.get("schema", -1))
+        if found != schema:
+            f.close()
+            raise ValueError(f"{str(path)!r} has {kind} schema {found}; this fricjam reads schema {schema}")
+    return f
+
+
+def save_modes(modes, path):
+    """Write a list of :class:`fricjam.modes.Modes` to one HDF5 file (atomically)."""
+    import numpy as np
+
+    from . import __version__
+
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise FileNotFoundError(f"output directory {str(path.parent)!r} does not exist")
+    tmp = atomic_path(path)
+    try:
+        with h5py.File(tmp, "w") as f:
+            f.attrs["format"] = MODES_FORMAT
+            f.attrs["schema"] = MODES_SCHEMA
+            f.attrs["fricjam_version"] = __version__
+            for k, m in enumerate(modes):
+                g = f.create_group(f"modes_{k:04d}")
+                g.create_dataset("eigenvalues", data=m.eigenvalues).attrs["units"] = "1/t0^2"
+                g.create_dataset("imag", data=m.imag).attrs["units"] = "1/t0^2"
+                for name in ("participation", "rotational_weight"):
+                    if getattr(m, name) is not None:
+                        g.create_dataset(name, data=np.asarray(getattr(m, name)))
+                g.attrs["n_dof"] = m.n_dof
+                g.attrs["complete"] = m.complete
+                g.attrs["zero_tol"] = m.zero_tol
+                g.attrs["meta"] = json.dumps(m.meta)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load_modes(path):
+    """Read the list of :class:`fricjam.modes.Modes` written by :func:`save_modes`."""
+    from .modes import Modes
+
+    path = Path(path)
+    with _open(path, MODES_FORMAT, MODES_SCHEMA, "modes") as f:
+        out = []
+        try:
+            for name in sorted(f):
+                g = f[name]
+                out.append(Modes(
+                    eigenvalues=g["eigenvalues"][()], imag=g["imag"][()],
+                    n_dof=int(g.attrs["n_dof"]), complete=bool(g.attrs["complete"]),
+                    participation=g["participation"][()] if "participation" in g else None,
+                    rotational_weight=g["rotational_weight"][()] if "rotational_weight" in g else None,
+                    meta=json.loads(g.attrs["meta"]), zero_tol=float(g.attrs["zero_tol"])))
+        except (KeyError, TypeError, json.JSONDecodeError) as e:
+            raise ValueError(f"{str(path)!r} is a corrupt modes file: {e}") from None
+        if not out:
+            raise ValueError(f"{str(path)!r} holds no modes")
+        return out

@@ -1,16 +1,41 @@
-"""Contact network: force-bearing contacts and iterative rattler removal (``physics.md`` 7).
+"""Contact network: force-bearing contacts, rattlers, contact numbers, mobilization (``physics.md`` 7).
 
 A contact is force-bearing when its normal force exceeds ``f_tol`` times the mean normal force
-(default 1e-8; Hertz stiffness vanishes with the overlap, so a force threshold, not an overlap
-threshold, decides).  Rattlers are removed iteratively until every remaining grain has at least
-``min_contacts`` force-bearing contacts with other remaining grains: 3 (= d + 1) for frictionless
-packings, 2 for frictional ones (a two-contact frictional disc can balance forces and torques).
+(default :data:`F_TOL` = 1e-8; Hertz stiffness vanishes with the overlap, so a force threshold, not
+an overlap threshold, decides).  Rattlers are removed iteratively until every remaining grain has at
+least ``min_contacts`` force-bearing contacts with other remaining grains: 3 (= d + 1) when the
+packing is frictionless (mu = 0, and also the mu = 0+ analysis of a frictionless packing with
+tangential springs switched on) or analysed without rotations, 2 when it is frictional (a
+two-contact frictional disc balances forces and torques with its two forces along the chord).
+
+A contact is fully mobilized when ``|f_t| >= (1 - mobilized_tol) mu f_n``.  The DEM caps the
+tangential force exactly at ``mu f_n`` while a contact slides, but the final relaxation and the
+affine pressure corrections of the preparation (relative radius steps up to the pressure
+tolerance, 1e-3) load sliding contacts a little further and move them off the cap by about that
+much.  The default :data:`MOBILIZED_TOL` = 1e-3 therefore counts them; :func:`sensitivity` shows
+how z and n_m move with both thresholds (``physics.md`` 7 asks for both checks).
+
+The *friction* mode of an analysis says which degrees of freedom it has:
+
+``"packing"``
+    tangential springs and rotations where the packing's law has mu > 0, translations only at mu = 0;
+``"on"``
+    tangential springs and rotations on every contact, also for a frictionless packing (the
+    mu = 0+ case of the seed paper);
+``"off"``
+    translations only, no tangential springs (the frictionless analysis).
 """
+
+from dataclasses import dataclass
 
 import numpy as np
 
 #: default relative force threshold of a force-bearing contact
 F_TOL = 1e-8
+#: default relative tolerance of a fully mobilized contact, |f_t| >= (1 - tol) mu f_n
+MOBILIZED_TOL = 1e-3
+#: friction modes of an analysis (see the module docstring)
+FRICTION_MODES = ("packing", "on", "off")
 
 
 def min_contacts(frictional):
@@ -59,3 +84,163 @@ def rattlers(n, pairs, f_n, frictional, f_tol=F_TOL):
         if not new.any():
             return rattler
         rattler |= new
+
+
+def has_rotations(packing, friction):
+    """True if an analysis in ``friction`` mode has tangential springs and rotations."""
+    check_friction(friction)
+    return friction == "on" or (friction == "packing" and packing.law.frictional)
+
+
+def check_friction(friction):
+    if friction not in FRICTION_MODES:
+        raise ValueError(f"friction must be one of {list(FRICTION_MODES)}, got {friction!r}")
+
+
+@dataclass(frozen=True)
+class Network:
+    """The contact network of a packing as one analysis sees it.
+
+    Attributes
+    ----------
+    friction : str
+        Friction mode (:data:`FRICTION_MODES`).
+    rotations : bool
+        Whether the analysis has tangential springs and rotational degrees of freedom.
+    rattler : ndarray of bool, shape (N,)
+        Rattlers.
+    contacts : ndarray of bool, shape (C,)
+        Force-bearing contacts between non-rattlers, over ``packing.contact_pairs``.
+    mobilized : ndarray of bool, shape (C,)
+        Fully mobilized contacts among ``contacts`` (all False without friction or at mu = inf).
+    index : ndarray of int64, shape (N,)
+        Position of each grain among the non-rattlers (-1 for rattlers).
+    z : float
+        2 N_c' / N': contacts per non-rattler, counting contacts between non-rattlers.
+    z_all : float
+        2 N_c / N with every force-bearing contact and every grain (rattlers included).
+    rattler_fraction : float
+        Fraction of grains that are rattlers.
+    mobilized_fraction : float
+        zeta = N_m / N_c', the fraction of network contacts that are fully mobilized.
+    n_m : float
+        N_m / N' = zeta z / 2, mobilized contacts per non-rattler.
+    z_iso : float
+        The (generalized) isostatic contact number: 3 + n_m with rotations, 4 without.
+    delta_z : float
+        z - 3 with rotations (frictional and mu = 0+), z - 4 without.
+    f_tol, mobilized_tol : float
+        The thresholds in force.
+    """
+
+    friction: str
+    rotations: bool
+    rattler: np.ndarray
+    contacts: np.ndarray
+    mobilized: np.ndarray
+    index: np.ndarray
+    z: float
+    z_all: float
+    rattler_fraction: float
+    mobilized_fraction: float
+    n_m: float
+    z_iso: float
+    delta_z: float
+    f_tol: float
+    mobilized_tol: float
+
+    @property
+    def n_grains(self):
+        """N', the number of non-rattlers."""
+        return int(np.count_nonzero(~self.rattler))
+
+    @property
+    def n_contacts(self):
+        """N_c', the number of contacts between non-rattlers."""
+        return int(np.count_nonzero(self.contacts))
+
+    def summary(self):
+        """Scalar description (JSON-ready)."""
+        return {
+            "friction": self.friction, "rotations": self.rotations,
+            "grains": self.n_grains, "rattlers": int(self.rattler.sum()),
+            "contacts": self.n_contacts, "mobilized": int(self.mobilized.sum()),
+            "z": self.z, "z_all": self.z_all, "rattler_fraction": self.rattler_fraction,
+            "mobilized_fraction": self.mobilized_fraction, "n_m": self.n_m,
+            "z_iso": self.z_iso, "delta_z": self.delta_z,
+            "f_tol": self.f_tol, "mobilized_tol": self.mobilized_tol,
+        }
+
+
+def contact_network(packing, friction="packing", *, f_tol=F_TOL, mobilized_tol=MOBILIZED_TOL,
+                    remove_rattlers=True):
+    """The force-bearing network of a packing, its rattlers, z and mobilization.
+
+    Parameters
+    ----------
+    packing : Packing
+    friction : {"packing", "on", "off"}
+        Friction mode of the analysis (module docstring); it selects the rattler rule and the
+        isostatic reference.
+    f_tol : float
+        Relative force threshold of a force-bearing contact, ``>= 0``.
+    mobilized_tol : float
+        Relative tolerance of a fully mobilized contact, in ``[0, 1)``.
+    remove_rattlers : bool
+        If False, keep every grain (z and the fractions are then over all grains).
+
+    Returns
+    -------
+    Network
+    """
+    check_friction(friction)
+    if not (np.isfinite(f_tol) and f_tol >= 0):
+        raise ValueError(f"f_tol must be a finite number >= 0, got {f_tol!r}")
+    if not (0 <= mobilized_tol < 1):
+        raise ValueError(f"mobilized_tol must be in [0, 1), got {mobilized_tol!r}")
+    rotations = has_rotations(packing, friction)
+    n = packing.n
+    pairs = packing.contact_pairs
+    frictional = packing.law.frictional and friction != "off"
+    bearing = force_bearing(packing.f_n, f_tol)
+    if remove_rattlers:
+        rattler = rattlers(n, pairs, packing.f_n, frictional, f_tol)
+    else:
+        rattler = np.zeros(n, dtype=bool)
+    contacts = bearing & ~(rattler[pairs[:, 0]] | rattler[pairs[:, 1]])
+    mu = packing.mu
+    if packing.law.frictional and np.isfinite(mu) and friction != "off":
+        mobilized = contacts & (np.abs(packing.f_t) >= (1.0 - mobilized_tol) * mu * packing.f_n)
+    else:
+        mobilized = np.zeros_like(contacts)
+    n_live = int(np.count_nonzero(~rattler))
+    n_c = int(np.count_nonzero(contacts))
+    n_mob = int(np.count_nonzero(mobilized))
+    index = np.full(n, -1, dtype=np.int64)
+    index[~rattler] = np.arange(n_live)
+    z = 2.0 * n_c / n_live if n_live else 0.0
+    n_m = n_mob / n_live if n_live else 0.0
+    return Network(
+        friction=friction, rotations=rotations, rattler=rattler, contacts=contacts,
+        mobilized=mobilized, index=index, z=z, z_all=2.0 * int(bearing.sum()) / n,
+        rattler_fraction=float(rattler.mean()),
+        mobilized_fraction=n_mob / n_c if n_c else 0.0, n_m=n_m,
+        z_iso=3.0 + n_m if rotations else 4.0, delta_z=z - (3.0 if rotations else 4.0),
+        f_tol=float(f_tol), mobilized_tol=float(mobilized_tol),
+    )
+
+
+def sensitivity(packing, friction="packing", f_tols=(0.0, 1e-10, 1e-8, 1e-6, 1e-4),
+                mobilized_tols=(1e-9, 1e-6, 1e-4, 1e-3, 1e-2)):
+    """How z depends on the force threshold and n_m on the mobilization tolerance.
+
+    Returns
+    -------
+    dict
+        ``{"z": [(f_tol, z), ...], "n_m": [(mobilized_tol, n_m), ...]}``, the other threshold at
+        its default.
+    """
+    return {
+        "z": [(t, contact_network(packing, friction, f_tol=t).z) for t in f_tols],
+        "n_m": [(t, contact_network(packing, friction, mobilized_tol=t).n_m) for t in mobilized_tols],
+    }

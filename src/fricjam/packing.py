@@ -183,10 +183,14 @@ class Packing:
         return replace(self, **changes)
 
     def summary(self):
-        """Scalar description of the packing (JSON-ready; infinities as the string "inf")."""
-        from .network import rattlers
+        """Scalar description of the packing (JSON-ready; infinities as the string "inf").
 
-        rat = rattlers(self.n, self.contact_pairs, self.f_n, self.law.frictional)
+        The network numbers (z of the non-rattlers, rattlers, mobilized fraction, Delta z) are
+        those of :func:`fricjam.network.contact_network` with its default thresholds.
+        """
+        from .network import contact_network
+
+        net = contact_network(self)
         return _jsonable({
             "n": self.n,
             "mu": self.mu,
@@ -194,9 +198,13 @@ class Packing:
             "pressure": self.pressure,
             "phi": self.phi,
             "contacts": int(len(self.f_n)),
+            "z": net.z,
             "z_all": self.z_all,
-            "rattlers": int(rat.sum()),
-            "mobilized_fraction": float(np.mean(self.mobilization >= 1 - 1e-9)) if len(self.f_n) else 0.0,
+            "rattlers": int(net.rattler.sum()),
+            "rattler_fraction": net.rattler_fraction,
+            "mobilized_fraction": net.mobilized_fraction,
+            "z_iso": net.z_iso,
+            "delta_z": net.delta_z,
             "shear_stress": float(self.stress[0, 1]),
             "seed": self.seed,
             "converged": self.converged,

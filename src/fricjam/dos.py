@@ -1,0 +1,135 @@
+"""Density of vibrational states, pooled over packings (``physics.md`` 5).
+
+The DOS of one state is ``D(omega) = (1 / N_dof) sum_k delta(omega - omega_k)`` over the modes
+without the two global translations, ``N_dof = 3 N' - 2`` with rotations (``2 N' - 2`` without), so
+that it integrates to 1; realizations are pooled by adding their modes and their ``N_dof``.
+Frequencies are scaled by ``p^(1/6)`` (p the achieved pressure of each packing) unless ``scale`` is
+False: Hertz stiffness grows as ``p^(1/3)``, so this brings the spectra of different pressures onto
+one axis.  The integrated DOS ``I(omega)``, the fraction of modes at or below omega, needs no
+binning.
+
+A partial spectrum (the lowest k modes of a large packing) gives the exact ``I(omega)`` up to its
+highest computed frequency, :attr:`DensityOfStates.omega_max`; above it nothing is claimed.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .modes import N_TRANSLATIONS
+
+#: default histogram bin width in scaled frequency omega / p^(1/6) (physics.md 5: 0.05 - 0.1)
+BIN_WIDTH = 0.05
+_OPTIONS = ("variant", "friction", "mobilized")
+
+
+@dataclass(frozen=True)
+class DensityOfStates:
+    """Pooled vibrational spectrum of one state.
+
+    Attributes
+    ----------
+    omega : ndarray, shape (M,)
+        Pooled frequencies without translations, ascending [1 / t0, or scaled by p^(-1/6)].
+    n_modes : int
+        Normalization, sum over packings of N_dof = n_dof - 2.
+    omega_max : float
+        I(omega) is exact up to here (inf when every spectrum is complete).
+    scaled : bool
+        Whether frequencies are divided by p^(1/6).
+    n_packings : int
+    meta : dict
+        Common analysis options, and the mu and pressures of the pooled packings.
+    """
+
+    omega: np.ndarray
+    n_modes: int
+    omega_max: float
+    scaled: bool
+    n_packings: int
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def complete(self):
+        return math.isinf(self.omega_max)
+
+    def integrated(self, omega):
+        """I(omega): fraction of modes with frequency <= omega (NaN above :attr:`omega_max`)."""
+        omega = np.asarray(omega, dtype=np.float64)
+        out = np.searchsorted(self.omega, omega, side="right") / self.n_modes
+        return np.where(omega <= self.omega_max, out, np.nan)
+
+    def curve(self):
+        """The integrated DOS as its steps: (omega_k, I(omega_k) = k / n_modes), k = 1..M."""
+        return self.omega, np.arange(1, len(self.omega) + 1) / self.n_modes
+
+    def histogram(self, bin_width=None, bins=None):
+        """Histogram DOS.
+
+        Parameters
+        ----------
+        bin_width : float, optional
+            Bin width; :data:`BIN_WIDTH` for scaled frequencies, (range / 50) otherwise.
+        bins : int or ndarray, optional
+            Number of bins or edges (overrides ``bin_width``).
+
+        Returns
+        -------
+        edges : ndarray, shape (B + 1,)
+        density : ndarray, shape (B,)
+            D(omega) per bin; sums times widths to the fraction of modes inside the edges (1 for
+            complete spectra with the default range).
+        """
+        hi = self.omega[-1] if self.complete else self.omega_max
+        lo = min(0.0, float(self.omega[0]))
+        if bins is None:
+            width = bin_width or (BIN_WIDTH if self.scaled else (hi - lo) / 50)
+            if not width > 0:
+                raise ValueError(f"bin_width must be positive, got {bin_width!r}")
+            bins = lo + width * np.arange(int(math.ceil((hi - lo) / width)) + 1)
+            if bins[-1] < hi:
+                bins = np.append(bins, bins[-1] + width)
+        counts, edges = np.histogram(self.omega, bins=bins)
+        return edges, counts / (self.n_modes * np.diff(edges))
+
+    def summary(self):
+        return {**self.meta, "n_packings": self.n_packings, "n_modes": self.n_modes,
+                "pooled": len(self.omega), "scaled": self.scaled,
+                "omega_max": None if self.complete else self.omega_max}
+
+
+def density_of_states(modes, scale=True):
+    """Pool the spectra of several packings of one state.
+
+    Parameters
+    ----------
+    modes : sequence of fricjam.modes.Modes
+        One per packing, all computed with the same variant, friction and mobilized options.
+    scale : bool
+        Divide frequencies by p^(1/6).
+
+    Returns
+    -------
+    DensityOfStates
+    """
+    modes = list(modes)
+    if not modes:
+        raise ValueError("density_of_states needs at least one set of modes, got none")
+    options = {tuple(m.meta.get(k) for k in _OPTIONS) for m in modes}
+    if len(options) > 1:
+        raise ValueError(f"cannot pool spectra computed with different options {sorted(options)} "
+                         f"({', '.join(_OPTIONS)})")
+    omegas, n_modes, top = [], 0, math.inf
+    for m in modes:
+        factor = m.meta["pressure"] ** (1 / 6) if scale else 1.0
+        omega = m.vibrational() / factor
+        omegas.append(omega)
+        n_modes += m.n_dof - N_TRANSLATIONS
+        if not m.complete:
+            top = min(top, float(m.frequencies[-1]) / factor)
+    meta = dict(zip(_OPTIONS, next(iter(options))))
+    meta["mu"] = sorted({m.meta["mu"] for m in modes}, key=str)
+    meta["pressure"] = [m.meta["pressure"] for m in modes]
+    return DensityOfStates(omega=np.sort(np.concatenate(omegas)), n_modes=n_modes,
+                           omega_max=top, scaled=scale, n_packings=len(modes), meta=meta)

@@ -1,0 +1,249 @@
+"""Vibrational modes of a packing: eigenfrequencies of the dynamical matrix (``physics.md`` 4.4-4.6).
+
+Frequencies are ``omega = sqrt(lambda)`` of ``D = M^(-1/2) K M^(-1/2)``; an unstable direction
+(``lambda < 0``) is reported as a negative frequency ``-sqrt(-lambda)``, and for the non-symmetric
+``"full"`` variant ``omega`` is taken from ``Re lambda`` and the largest ``|Im lambda| / |lambda|``
+is reported.
+
+Solvers: the whole spectrum by dense LAPACK (``dsyevd`` for the symmetric variants, ``dgeev`` for
+``"full"``) up to :data:`DENSE_MAX_DOF` degrees of freedom (about 1.7 GiB of matrix, some minutes
+on two cores); the lowest ``k`` modes by sparse shift-invert Lanczos (ARPACK with a SuperLU
+factorization of ``D - sigma I``, ``sigma`` slightly below zero) when ``k`` is given or the matrix
+is larger.
+
+Zero modes are eigenvalues with ``|lambda| <= zero_tol * lambda_max`` (default :data:`ZERO_TOL` =
+1e-10, i.e. frequencies below 1e-5 omega_max; the dense solver resolves eigenvalues to about
+1e-16 lambda_max and the softest physical modes of jammed packings sit far above).  After rattler
+removal a stable packing has exactly the 2 global translations.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as la
+import scipy.sparse.linalg as spla
+
+from .dynamical import dynamical_matrix
+from .packing import _jsonable
+
+#: largest matrix solved densely by default (N = 5000 grains with rotations)
+DENSE_MAX_DOF = 15000
+#: relative eigenvalue threshold of a zero mode
+ZERO_TOL = 1e-10
+#: number of modes computed by the sparse solver when the matrix is too large and k is not given
+DEFAULT_K = 200
+#: number of global translations, the zero modes every periodic packing has
+N_TRANSLATIONS = 2
+
+
+@dataclass(frozen=True)
+class Modes:
+    """Eigenvalues (and optionally eigenvectors) of one packing's dynamical matrix.
+
+    Attributes
+    ----------
+    eigenvalues : ndarray, shape (k,)
+        Real parts of the eigenvalues, ascending [1 / t0^2].
+    imag : ndarray, shape (k,)
+        Imaginary parts (zero for the symmetric variants).
+    n_dof : int
+        Size of the matrix: 3 N' with rotations, 2 N' without.
+    complete : bool
+        True if all ``n_dof`` eigenvalues are present (dense solve), False for the lowest ``k``.
+    participation : ndarray, shape (k,) or None
+        Participation ratio (sum_i A_i)^2 / (N' sum_i A_i^2), ``A_i`` the squared amplitude of the
+        mass-weighted mode on grain i; 1 for a plane wave, ~1/N' for a mode on one grain.
+    rotational_weight : ndarray, shape (k,) or None
+        Fraction of the mass-weighted mode in the rotational coordinates s.
+    vectors : ndarray, shape (n_dof, k) or None
+        Mass-weighted eigenvectors (columns), if requested.
+    meta : dict
+        Packing and analysis description (mu, pressure, N, N', variant, friction, mobilized,
+        network summary, source), JSON-ready.
+    zero_tol : float
+    """
+
+    eigenvalues: np.ndarray
+    imag: np.ndarray
+    n_dof: int
+    complete: bool
+    participation: np.ndarray | None = None
+    rotational_weight: np.ndarray | None = None
+    vectors: np.ndarray | None = None
+    meta: dict = field(default_factory=dict)
+    zero_tol: float = ZERO_TOL
+
+    @property
+    def frequencies(self):
+        """sign(lambda) sqrt(|lambda|), ascending [1 / t0]."""
+        lam = self.eigenvalues
+        return np.sign(lam) * np.sqrt(np.abs(lam))
+
+    @property
+    def _scale(self):
+        return float(np.max(np.abs(self.eigenvalues))) if len(self.eigenvalues) else 0.0
+
+    @property
+    def zero(self):
+        """Mask of zero modes, |lambda| <= zero_tol * max |lambda| computed."""
+        return np.abs(self.eigenvalues) <= self.zero_tol * self._scale
+
+    @property
+    def n_zero(self):
+        return int(np.count_nonzero(self.zero))
+
+    @property
+    def n_negative(self):
+        """Number of unstable directions, lambda below -zero_tol * max |lambda|."""
+        return int(np.count_nonzero(self.eigenvalues < -self.zero_tol * self._scale))
+
+    @property
+    def max_imag_ratio(self):
+        """max |Im lambda| / |lambda| over the non-zero modes (0 for symmetric variants)."""
+        nz = ~self.zero
+        if not nz.any():
+            return 0.0
+        lam = np.hypot(self.eigenvalues[nz], self.imag[nz])
+        return float(np.max(np.abs(self.imag[nz]) / lam))
+
+    def vibrational(self):
+        """Frequencies without the 2 global translations (the 2 eigenvalues of smallest |lambda|).
+
+        Further zero modes (floppy modes) stay in, at omega ~ 0, so that they show in the DOS.
+        """
+        order = np.argsort(np.abs(self.eigenvalues), kind="stable")
+        keep = np.sort(order[N_TRANSLATIONS:])
+        return self.frequencies[keep]
+
+    def summary(self):
+        """Scalar description (JSON-ready)."""
+        omega = self.vibrational()
+        return {
+            **self.meta,
+            "n_dof": self.n_dof, "modes": len(self.eigenvalues), "complete": self.complete,
+            "zero_modes": self.n_zero, "negative_modes": self.n_negative,
+            "omega_min": float(omega[omega > 0].min()) if np.any(omega > 0) else None,
+            "omega_max": float(omega.max()) if len(omega) else None,
+            "max_imag_ratio": self.max_imag_ratio,
+        }
+
+
+def vibrational_modes(packing, variant="leiden", friction="packing", mobilized="stick", *,
+                      k=None, vectors=False, dense_max=DENSE_MAX_DOF, zero_tol=ZERO_TOL,
+                      force=False, source=None, **network):
+    """Eigenmodes of a packing's dynamical matrix.
+
+    Parameters
+    ----------
+    packing : Packing
+    variant, friction, mobilized : str
+        Matrix options of :func:`fricjam.dynamical.dynamical_matrix`.
+    k : int, optional
+        Compute only the lowest ``k`` modes (sparse shift-invert).  By default the whole spectrum
+        when the matrix has at most ``dense_max`` rows, else the lowest :data:`DEFAULT_K`.
+    vectors : bool
+        Also compute eigenvectors, participation ratios and rotational weights (slower).
+    dense_max : int
+        Largest matrix solved densely.
+    zero_tol : float
+        Relative eigenvalue threshold of a zero mode.
+    force : bool
+        Analyse a packing that is not converged.
+    source : str, optional
+        Where the packing came from (recorded in ``meta``).
+    **network
+        ``f_tol``, ``mobilized_tol``, ``remove_rattlers`` for the contact network.
+
+    Returns
+    -------
+    Modes
+    """
+    if k is not None and (int(k) != k or k < 1):
+        raise ValueError(f"k must be a positive integer, got {k!r}")
+    if not (0 < zero_tol < 1):
+        raise ValueError(f"zero_tol must be in (0, 1), got {zero_tol!r}")
+    dm = dynamical_matrix(packing, variant, friction, mobilized, force=force, **network)
+    d = dm.matrix()
+    n = dm.n_dof
+    if k is None and n > dense_max:
+        k = DEFAULT_K
+    if k is not None and k >= n - 1:
+        k = None  # ARPACK needs k < n - 1: solve densely
+    if k is None:
+        lam, imag, vec = _dense(d, dm.symmetric, vectors)
+    else:
+        lam, imag, vec = _sparse(d, dm.symmetric, int(k), vectors)
+    part = rot = None
+    if vec is not None:
+        part, rot = mode_shape(vec, dm.dof_per_grain)
+    net = dm.network
+    meta = {
+        "n": packing.n, "mu": packing.mu, "pressure": packing.pressure,
+        "pressure_target": packing.pressure_target, "seed": packing.seed,
+        "variant": variant, "friction": friction, "mobilized": mobilized,
+        "tangential": packing.law.tangential, "lever_arm": packing.law.lever_arm,
+        "shape": packing.shape, "converged": packing.converged, "source": source,
+        "network": net.summary(),
+    }
+    return Modes(eigenvalues=lam, imag=imag, n_dof=n, complete=k is None, participation=part,
+                 rotational_weight=rot, vectors=vec if vectors else None,
+                 meta=_jsonable(meta), zero_tol=zero_tol)
+
+
+def _dense(d, symmetric, vectors):
+    a = d.toarray()
+    if symmetric:
+        if vectors:
+            lam, vec = la.eigh(a, driver="evd", overwrite_a=True, check_finite=False)
+        else:
+            lam = la.eigh(a, eigvals_only=True, driver="evd", overwrite_a=True, check_finite=False)
+            vec = None
+        return lam, np.zeros_like(lam), vec
+    out = la.eig(a, right=vectors, overwrite_a=True, check_finite=False)
+    lam, vec = out if vectors else (out, None)
+    return _sorted(lam, vec)
+
+
+def _sparse(d, symmetric, k, vectors):
+    # sigma slightly below zero: D - sigma I is positive definite for a stable packing, and the
+    # two translational zero modes do not make the factorization singular
+    sigma = -1e-6 * float(np.mean(d.diagonal()))
+    if symmetric:
+        out = spla.eigsh(d.tocsc(), k=k, sigma=sigma, which="LM", return_eigenvectors=vectors)
+        lam, vec = out if vectors else (out, None)
+        order = np.argsort(lam)
+        return lam[order], np.zeros(k), None if vec is None else vec[:, order]
+    out = spla.eigs(d.tocsc(), k=k, sigma=sigma, which="LM", return_eigenvectors=vectors)
+    lam, vec = out if vectors else (out, None)
+    return _sorted(lam, vec)
+
+
+def _sorted(lam, vec):
+    order = np.lexsort((lam.imag, lam.real))
+    return lam.real[order].copy(), lam.imag[order].copy(), None if vec is None else vec[:, order]
+
+
+def mode_shape(vectors, dof_per_grain):
+    """Participation ratio and rotational weight of mass-weighted eigenvectors.
+
+    Parameters
+    ----------
+    vectors : ndarray, shape (n_dof, k)
+        Eigenvectors as columns, dofs ordered (x, y[, s]) per grain.
+    dof_per_grain : int
+        2 or 3.
+
+    Returns
+    -------
+    participation, rotational_weight : ndarray, shape (k,)
+    """
+    amp = np.abs(vectors) ** 2
+    amp /= amp.sum(axis=0)
+    per_grain = amp.reshape(-1, dof_per_grain, amp.shape[1]).sum(axis=1)
+    n_grains = per_grain.shape[0]
+    participation = 1.0 / (n_grains * np.sum(per_grain**2, axis=0))
+    if dof_per_grain == 3:
+        rotational = amp[2::3].sum(axis=0)
+    else:
+        rotational = np.zeros(amp.shape[1])
+    return participation, rotational

@@ -1,0 +1,75 @@
+"""Small matplotlib helpers for vibrational spectra.
+
+They draw on a given ``Axes`` or on a new ``matplotlib.figure.Figure`` (no pyplot state, so they
+work headless and in worker processes).
+"""
+
+import numpy as np
+
+
+def _axes(ax):
+    if ax is not None:
+        return ax
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=(5.0, 3.6), layout="constrained").add_subplot()
+
+
+def plot_dos(states, ax=None, labels=None, integrated=False, bin_width=None):
+    """Plot DOS curves, one per state.
+
+    Parameters
+    ----------
+    states : DensityOfStates or sequence of them
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw on; a new figure's by default.
+    labels : sequence of str, optional
+        Legend entries (default: mu and the mean pressure of each state).
+    integrated : bool
+        Draw the integrated DOS I(omega) on log-log axes instead of the histogram D(omega).
+    bin_width : float, optional
+        Histogram bin width (:meth:`DensityOfStates.histogram`).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    from .dos import DensityOfStates
+
+    if isinstance(states, DensityOfStates):
+        states = [states]
+    ax = _axes(ax)
+    if labels is None:
+        labels = [f"mu={', '.join(map(str, s.meta['mu']))}, p={np.mean(s.meta['pressure']):.2g}"
+                  for s in states]
+    for s, label in zip(states, labels):
+        if integrated:
+            omega, value = s.curve()
+            keep = omega > 0
+            ax.loglog(omega[keep], value[keep], label=label, drawstyle="steps-post")
+        else:
+            edges, density = s.histogram(bin_width=bin_width)
+            ax.stairs(density, edges, label=label)
+    scaled = all(s.scaled for s in states)
+    ax.set_xlabel(r"$\omega / p^{1/6}$" if scaled else r"$\omega$")
+    ax.set_ylabel(r"$I(\omega)$" if integrated else r"$D(\omega)$")
+    if len(states) > 1 or labels[0]:
+        ax.legend(frameon=False, fontsize="small")
+    return ax
+
+
+def save_figure(ax, path):
+    """Write the figure of ``ax`` to ``path`` atomically (format from the suffix)."""
+    import os
+    from pathlib import Path
+
+    from .io import atomic_path
+
+    path = Path(path)
+    tmp = atomic_path(path)
+    try:
+        ax.figure.savefig(tmp, format=path.suffix.lstrip(".") or "png", dpi=150)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
