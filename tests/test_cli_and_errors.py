@@ -35,7 +35,8 @@ def test_pack_and_info_json(tmp_path, capsys):
 
 
 def test_help_for_every_command(capsys):
-    for argv in (["--help"], ["pack", "--help"], ["info", "--help"]):
+    for argv in (["--help"], ["pack", "--help"], ["info", "--help"], ["modes", "--help"],
+                 ["dos", "--help"]):
         with pytest.raises(SystemExit) as e:
             cli.main(argv)
         assert e.value.code == 0
@@ -127,3 +128,58 @@ def test_killed_writer_leaves_no_file(tmp_path, frictional_packing, monkeypatch)
     with pytest.raises(KeyboardInterrupt):
         frictional_packing.save(tmp_path / "p.h5")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_modes_and_dos_commands(tmp_path, capsys, frictional_packing, frictionless_packing):
+    a = frictional_packing.save(tmp_path / "a.h5")
+    b = frictionless_packing.save(tmp_path / "b.h5")
+    out = tmp_path / "modes.h5"
+    code, stdout, err = run(capsys, "modes", str(a), str(b), "--out", str(out), "--json")
+    assert code == 0, err
+    rows = json.loads(stdout)["modes"]
+    assert [r["zero_modes"] for r in rows] == [2, 2]
+    assert [r["source"] for r in rows] == [str(a), str(b)]
+    assert [r["network"]["rotations"] for r in rows] == [True, False]
+    loaded = fricjam.load_modes(out)
+    direct = fricjam.vibrational_modes(frictional_packing)
+    np.testing.assert_array_equal(loaded[0].eigenvalues, direct.eigenvalues)
+    assert loaded[0].meta["variant"] == "leiden" and loaded[1].n_dof == rows[1]["n_dof"]
+    # dos from a modes file and a packing file; one state per (mu, p target)
+    png = tmp_path / "dos.png"
+    code, stdout, err = run(capsys, "dos", str(out), str(a), "--plot", str(png), "--json")
+    assert code == 0, err
+    states = json.loads(stdout)["states"]
+    assert [s["n_packings"] for s in states] == [2, 1]
+    for s in states:
+        widths = np.diff(s["edges"])
+        assert np.sum(np.asarray(s["density"]) * widths) == pytest.approx(1.0)
+    assert png.stat().st_size > 1000
+    code, stdout, _ = run(capsys, "modes", str(b), "--friction", "on", "--variant", "full")
+    assert code == 0 and "zero=2" in stdout
+
+
+def test_modes_bad_input(tmp_path, capsys, frictional_packing):
+    from dataclasses import replace
+
+    conv = replace(frictional_packing.convergence, converged=False, reason="step budget exhausted")
+    bad = frictional_packing.replace(convergence=conv).save(tmp_path / "bad.h5")
+    for command in ("modes", "dos"):
+        code, _, err = run(capsys, command, str(bad))
+        assert code == 2 and "not converged (step budget exhausted)" in err and "--force" in err
+    code, stdout, err = run(capsys, "modes", str(bad), "--force")
+    assert code == 0, err
+    for argv, needle in ((["modes"], "required: files"),
+                         (["modes", str(bad), "--variant", "symmetric"], "invalid choice"),
+                         (["dos", str(bad), "--friction", "half"], "invalid choice"),
+                         (["modes", str(bad), "--k", "0"], "k must be a positive")):
+        with pytest.raises(SystemExit) as e:
+            cli.main(argv)
+        assert e.value.code == 2 and needle in capsys.readouterr().err
+    code, _, err = run(capsys, "modes", str(tmp_path / "nope.h5"))
+    assert code == 2 and "does not exist" in err
+    code, _, err = run(capsys, "modes", str(bad), "--force", "--out", str(tmp_path / "no" / "m.h5"))
+    assert code == 2 and "does not exist" in err
+    modes = tmp_path / "m.h5"
+    assert run(capsys, "modes", str(bad), "--force", "--out", str(modes))[0] == 0
+    code, _, err = run(capsys, "modes", str(modes))
+    assert code == 2 and "not a fricjam packing file" in err

@@ -99,15 +99,20 @@ def test_network_counts(frictional_packing, frictionless_packing):
     assert plus.rotations and not base.rotations
     assert np.array_equal(plus.rattler, base.rattler)
     assert plus.delta_z == pytest.approx(base.z - 3)
-    # a frictional packing analysed without friction uses the frictionless rule; at z < 4 the
-    # removal cascades through the whole packing, and the matrix refuses an empty network
+    # a frictional packing analysed without friction uses the frictionless rule
     off = contact_network(frictional_packing, "off")
     z_off = np.bincount(frictional_packing.contact_pairs[off.contacts].ravel(), minlength=frictional_packing.n)
     assert np.all(z_off[~off.rattler] >= 3)
     assert off.rattler.sum() > contact_network(frictional_packing).rattler.sum()
-    if off.n_grains == 0:
-        with pytest.raises(ValueError, match="every grain is a rattler"):
-            dynamical_matrix(frictional_packing, friction="off")
+
+
+def test_empty_network_is_refused():
+    pk = two_grain_packing()  # one contact: both grains are rattlers under either rule
+    assert contact_network(pk).n_grains == 0
+    with pytest.raises(ValueError, match="every grain is a rattler.*fewer than 2"):
+        dynamical_matrix(pk, force=True)
+    with pytest.raises(ValueError, match="fewer than 3"):
+        dynamical_matrix(pk, friction="off", force=True)
 
 
 def test_mobilized_contacts_and_generalized_isostaticity(frictional_packing):
@@ -117,13 +122,17 @@ def test_mobilized_contacts_and_generalized_isostaticity(frictional_packing):
     mob[::5] = True
     f_t[mob] = -pk.mu * pk.f_n[mob] * (1 - 1e-9)
     f_t[~mob] = np.clip(f_t[~mob], -0.9 * pk.mu * pk.f_n[~mob], 0.9 * pk.mu * pk.f_n[~mob])
-    net = contact_network(pk.replace(f_t=f_t))
+    marked = pk.replace(f_t=f_t)
+    net = contact_network(marked)
     assert np.array_equal(net.mobilized, mob & net.contacts)
-    assert net.z_iso == pytest.approx(3 + net.mobilized.sum() / net.n_grains)
-    assert not contact_network(pk.replace(f_t=f_t), mobilized_tol=1e-12).mobilized.any()
-    s = sensitivity(pk)
-    assert [t for t, _ in s["z"]] == [0.0, 1e-10, 1e-8, 1e-6, 1e-4]
-    assert all(b <= a for (_, a), (_, b) in zip(s["z"], s["z"][1:]))  # z falls as f_tol rises
+    n_m = np.count_nonzero(mob & net.contacts) / np.count_nonzero(~net.rattler)
+    assert net.z_iso == 3 and net.z_iso_m == pytest.approx(3 + n_m)
+    assert net.delta_z == pytest.approx(net.z - 3)
+    s = sensitivity(marked, mobilized_tols=(1e-12, 1e-6, 0.2))
+    assert s["n_m"][0] == (1e-12, 0.0) and s["n_m"][1][1] == pytest.approx(n_m)
+    assert s["n_m"][2][1] > n_m  # the clipped contacts at 0.9 mu f_n count at tolerance 0.2
+    counts = [c for _, c in s["contacts"]]
+    assert counts == sorted(counts, reverse=True)  # fewer force-bearing contacts as f_tol rises
 
 
 # -- stiffness = Jacobian of the force kernel -------------------------------------------------
@@ -139,6 +148,19 @@ def test_full_matrix_is_the_jacobian_of_the_force_kernel(frictional_packing, rul
     assert rel(leiden, k_fd) > 1e-4
 
 
+@pytest.mark.parametrize("lever_arm,poisson", [("radius", 0.0), ("proportional", 0.3), ("overlap", 0.25)])
+def test_jacobian_for_other_lever_arms_and_poisson_ratios(frictional_packing, lever_arm, poisson):
+    """The h (lever-rate) term depends on the lever-arm rule and k_t / k_n on nu."""
+    from dataclasses import replace
+
+    pk = stick(frictional_packing, "mindlin/force")
+    pk = pk.replace(law=replace(pk.law, lever_arm=lever_arm, poisson=poisson))
+    engine = pk.to_engine()
+    k_fd = finite_difference_stiffness(engine, 3, fd_step(engine))
+    full = dynamical_matrix(pk, "full", f_tol=0, remove_rattlers=False).stiffness.toarray()
+    assert rel(full, k_fd) < 1e-6
+
+
 @pytest.mark.parametrize("friction,dof", [("off", 2), ("on", 3)])
 def test_frictionless_matrix_is_the_jacobian_of_the_force_kernel(frictionless_packing, friction, dof):
     from dataclasses import replace
@@ -148,9 +170,10 @@ def test_frictionless_matrix_is_the_jacobian_of_the_force_kernel(frictionless_pa
     engine = pk.replace(law=law).to_engine()
     k_fd = finite_difference_stiffness(engine, dof, fd_step(engine))
     for variant in ("leiden", "full"):  # identical without tangential forces
-        k = dynamical_matrix(pk, variant, friction, f_tol=0, remove_rattlers=False).stiffness
-        assert k.shape == (dof * pk.n, dof * pk.n)
-        assert rel(k.toarray(), k_fd) < 1e-6
+        dm = dynamical_matrix(pk, variant, friction, f_tol=0, remove_rattlers=False)
+        assert dm.symmetric  # so the symmetric solver is used even for "full"
+        assert dm.stiffness.shape == (dof * pk.n, dof * pk.n)
+        assert rel(dm.stiffness.toarray(), k_fd) < 1e-6
 
 
 def test_translational_block_is_the_hessian_of_the_hertz_energy(frictionless_packing):
@@ -246,6 +269,7 @@ def test_modes_oscillate_in_the_engine_at_their_frequency(frictional_packing):
     modes = vibrational_modes(pk, "full", vectors=True, f_tol=0, remove_rattlers=False)
     k = int(np.argmax(np.where(modes.zero, 0.0, modes.rotational_weight)))
     assert modes.rotational_weight[k] > 0.5
+    assert abs(modes.imag[k]) <= 1e-12 * modes.norm  # a real mode
     omega, e = modes.frequencies[k], modes.vectors[:, k].real
     dm = dynamical_matrix(pk, "full", f_tol=0, remove_rattlers=False)
     v = (e / np.sqrt(dm.mass)).reshape(-1, 3) * 1e-9 * omega  # q(t) = 1e-9 sin(omega t) M^-1/2 e
@@ -291,10 +315,13 @@ def test_sparse_lowest_modes_match_dense(frictional_packing):
     dense = vibrational_modes(frictional_packing, vectors=True)
     sparse = vibrational_modes(frictional_packing, k=12, vectors=True)
     assert not sparse.complete and dense.complete
+    assert sparse.n_zero == dense.n_zero == 2  # the threshold does not depend on k
     np.testing.assert_allclose(sparse.eigenvalues[2:], dense.eigenvalues[2:12], rtol=1e-9)
     np.testing.assert_allclose(sparse.participation[2:], dense.participation[2:12], rtol=1e-6)
     full = vibrational_modes(frictional_packing, "full", k=12)
-    assert full.max_imag_ratio < 1e-6
+    # non-symmetric terms are O(mu delta / r) ~ 1e-3 of k_n; complex pairs need near-degenerate
+    # modes, and the low modes of this packing are real (imaginary parts at round-off)
+    assert full.max_imag_ratio < 1e-9
     np.testing.assert_allclose(full.eigenvalues[2:],
                                vibrational_modes(frictional_packing, "full").eigenvalues[2:12], rtol=1e-9)
 
@@ -315,10 +342,13 @@ def test_mode_shape_limits():
 def test_dos_normalization_and_integrated_dos(frictional_packing):
     m = vibrational_modes(frictional_packing)
     d = density_of_states([m, m])
-    assert d.n_modes == 2 * (m.n_dof - 2) == len(d.omega)
+    assert d.n_modes == 2 * (3 * contact_network(frictional_packing).n_grains - 2) == len(d.omega)
     edges, density = d.histogram()
     assert np.sum(density * np.diff(edges)) == pytest.approx(1.0, rel=1e-12)
     assert np.allclose(np.diff(edges), 0.05)
+    b = len(edges) // 2  # one bin by brute force: modes in [e_b, e_b+1) / (N_dof width)
+    inside = [w for w in m.vibrational() / m.meta["pressure"] ** (1 / 6) if edges[b] <= w < edges[b + 1]]
+    assert density[b] == pytest.approx(2 * len(inside) / (d.n_modes * 0.05))
     omega, value = d.curve()
     assert np.all(np.diff(value) > 0) and value[-1] == pytest.approx(1.0)
     grid = np.linspace(0, 1.1 * omega[-1], 400)
@@ -338,13 +368,19 @@ def test_partial_spectrum_gives_exact_low_frequency_idos(frictional_packing):
     assert np.isnan(part.integrated(part.omega_max * 1.01))
 
 
-def test_pooling_different_analyses_is_refused(frictional_packing):
+def test_pooling_different_analyses_is_refused(frictional_packing, frictionless_packing):
     a = vibrational_modes(frictional_packing)
     b = vibrational_modes(frictional_packing, "unstressed")
     with pytest.raises(ValueError, match="different options"):
         density_of_states([a, b])
     with pytest.raises(ValueError, match="at least one"):
         density_of_states([])
+    with pytest.raises(ValueError, match="different options"):
+        density_of_states([a, vibrational_modes(frictionless_packing, friction="on")])  # mu differs
+    with pytest.raises(ValueError, match="bin_width must be positive"):
+        density_of_states([a]).histogram(bin_width=0.0)
+    with pytest.raises(ValueError, match="at least one"):
+        fricjam.save_modes([], "unused.h5")
 
 
 def test_plot_dos_draws_each_state(frictional_packing, tmp_path):
@@ -364,7 +400,7 @@ def test_bad_analysis_options_are_named(frictional_packing):
     for kwargs, needle in (({"variant": "leyden"}, "variant must be one of"),
                            ({"friction": "maybe"}, "friction must be one of"),
                            ({"mobilized": "glide"}, "mobilized must be one of"),
-                           ({"k": 0}, "k must be a positive integer"),
+                           ({"k": 2}, "k must be an integer >= 3"),
                            ({"f_tol": -1.0}, "f_tol must be")):
         with pytest.raises(ValueError, match=needle):
             vibrational_modes(frictional_packing, **kwargs)
@@ -375,3 +411,38 @@ def test_bad_analysis_options_are_named(frictional_packing):
     with pytest.raises(ValueError, match="not converged .*step budget exhausted.*force=True"):
         vibrational_modes(bad)
     assert vibrational_modes(bad, force=True).n_zero == 2
+
+
+def test_slip_counting_of_generalized_isostaticity(frictional_packing):
+    """Maxwell counting with free slip: 3 N' coordinates, 2 constraints per sticking contact and 1
+    per slipping one, so at least N' (3 + n_m - z) zero modes (physics.md 7)."""
+    pk = frictional_packing
+    f_t = np.where(np.arange(len(pk.f_t)) % 3 != 0, pk.mu * pk.f_n, 0.0)
+    pk = pk.replace(f_t=f_t, contact_history=np.column_stack([f_t, pk.contact_history[:, 1:]]))
+    net = contact_network(pk)
+    floppy = net.n_grains * (3 + net.n_m - net.z)
+    assert floppy > 10
+    # without the pre-stress term (negative semidefinite, it would push floppy modes below zero)
+    slip = vibrational_modes(pk, "unstressed", mobilized="slip")
+    assert slip.n_zero >= round(floppy)
+    assert vibrational_modes(pk, "unstressed", mobilized="stick").n_zero == 2
+    leiden = vibrational_modes(pk, mobilized="slip")
+    assert leiden.n_zero + leiden.n_negative >= round(floppy)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mu,friction", [(0.1, "packing"), (1.0, "packing"), (math.inf, "packing"),
+                                         (0.0, "off"), (0.0, "on")])
+def test_two_zero_modes_at_low_pressure_n256(mu, friction):
+    """Slow validation: N = 256, p = 1e-4, every variant: exactly the 2 translations, no
+    unstable mode, and the sparse lowest modes agree with the dense spectrum."""
+    pk = fricjam.prepare(256, mu, 1e-4, seed=7)
+    assert pk.converged
+    for variant in VARIANTS:
+        m = vibrational_modes(pk, variant, friction)
+        assert m.n_zero == 2 and m.n_negative == 0, (variant, m.summary())
+        if variant == "full":
+            assert m.max_imag_ratio < 1e-3
+    low = vibrational_modes(pk, friction=friction, k=20)
+    np.testing.assert_allclose(low.eigenvalues[2:], vibrational_modes(pk, friction=friction).eigenvalues[2:20],
+                               rtol=1e-8)

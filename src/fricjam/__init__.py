@@ -6,6 +6,9 @@ Quick tour::
     packing = fricjam.prepare(n=256, mu=0.5, pressure=1e-3, seed=0)
     packing.convergence.converged, packing.pressure, packing.z_all
     packing.save("p.h5"); fricjam.Packing.load("p.h5")
+    net = fricjam.contact_network(packing)           # z, rattlers, mobilization, Delta z
+    modes = fricjam.vibrational_modes(packing)       # translations + rotations, rattlers removed
+    dos = fricjam.density_of_states([modes])         # frequencies / p^(1/6)
 """
 
 import logging
@@ -14,11 +17,17 @@ __version__ = "0.1.0"
 
 from .contact import ContactLaw  # noqa: E402
 from .engine import Engine  # noqa: E402
-from .io import load_packing, save_packing  # noqa: E402
+from .dos import DensityOfStates, density_of_states  # noqa: E402
+from .dynamical import DynamicalMatrix, dynamical_matrix  # noqa: E402
+from .io import load_modes, load_packing, save_modes, save_packing  # noqa: E402
+from .modes import Modes, vibrational_modes  # noqa: E402
+from .network import Network, contact_network  # noqa: E402
 from .packing import Convergence, Packing  # noqa: E402
 from .protocol import Protocol, Tolerances, prepare  # noqa: E402
 
-__all__ = ["ContactLaw", "Convergence", "Engine", "Packing", "Protocol", "Tolerances",
-           "load_packing", "prepare", "save_packing", "__version__"]
+__all__ = ["ContactLaw", "Convergence", "DensityOfStates", "DynamicalMatrix", "Engine", "Modes",
+           "Network", "Packing", "Protocol", "Tolerances", "contact_network", "density_of_states",
+           "dynamical_matrix", "load_modes", "load_packing", "prepare", "save_modes",
+           "save_packing", "vibrational_modes", "__version__"]
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())

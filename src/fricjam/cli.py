@@ -108,11 +108,14 @@ def _cmd_pack(args):
 
 def _cmd_info(args):
     from .io import load_packing
+    from .network import sensitivity
 
     rows = []
     for f in args.files:
-        s = load_packing(f).summary()
+        pk = load_packing(f)
+        s = pk.summary()
         s["file"] = str(f)
+        s["sensitivity"] = sensitivity(pk)
         rows.append(s)
     if args.json:
         json.dump(rows if len(rows) > 1 else rows[0], sys.stdout, indent=2)
@@ -129,6 +132,9 @@ def _cmd_info(args):
         print(f"  converged={s['converged']} ({c['reason']}): |p/p_t-1|={c['pressure_error']:.1e}  "
               f"force={c['force_residual']:.1e}  torque={c['torque_residual']:.1e}  "
               f"kinetic={c['kinetic']:.1e}  steps={c['steps']}  wall={c['wall']:.2f}s")
+        sens = s["sensitivity"]
+        print("  z(f_tol): " + "  ".join(f"{t:g}:{z:.4f}" for t, z in sens["z"]) +
+              "   n_m(mobilized_tol): " + "  ".join(f"{t:g}:{v:.4f}" for t, v in sens["n_m"]))
     return 0
 
 
@@ -176,14 +182,16 @@ def _compute_modes(inputs, args):
     return out
 
 
+def _num(value):
+    return "-" if value is None else f"{value:.4g}"
+
+
 def _cmd_modes(args):
-    from .io import save_modes
+    from .io import check_output_dir, save_modes
 
     inputs = _load_inputs(args.files, args)
     if args.out:
-        out = Path(args.out)
-        if not out.parent.is_dir():
-            raise FileNotFoundError(f"output directory {str(out.parent)!r} does not exist")
+        check_output_dir(args.out)
     modes = _compute_modes(inputs, args)
     if args.out:
         save_modes(modes, args.out)
@@ -197,7 +205,7 @@ def _cmd_modes(args):
         print(f"{s['source']}: mu={s['mu']} p={s['pressure']:.4g} N'={net['grains']} "
               f"z={net['z']:.4f} dz={net['delta_z']:.4f} n_dof={s['n_dof']} modes={s['modes']} "
               f"zero={s['zero_modes']} negative={s['negative_modes']} "
-              f"omega=[{s['omega_min']:.4g}, {s['omega_max']:.4g}] "
+              f"omega=[{_num(s['omega_min'])}, {_num(s['omega_max'])}] "
               f"max|Im|/|lam|={s['max_imag_ratio']:.1e}")
     if args.out:
         print(f"wrote {args.out}")
@@ -206,12 +214,13 @@ def _cmd_modes(args):
 
 def _cmd_dos(args):
     from .dos import density_of_states
+    from .io import check_output_dir
     from .plotting import plot_dos, save_figure
 
     args.accept_modes = True
     inputs = _load_inputs(args.files, args)
-    if args.plot and not Path(args.plot).parent.is_dir():
-        raise FileNotFoundError(f"output directory {str(Path(args.plot).parent)!r} does not exist")
+    if args.plot:
+        check_output_dir(args.plot)
     groups = {}
     for m in _compute_modes(inputs, args):
         key = (str(m.meta["mu"]), m.meta["pressure_target"], m.meta["variant"],
@@ -248,6 +257,7 @@ def _cmd_dos(args):
 
 def _add_analysis_options(parser):
     from .dynamical import MOBILIZED, VARIANTS
+    from .modes import DEFAULT_K, DENSE_MAX_DOF
     from .network import FRICTION_MODES
 
     parser.add_argument("--variant", choices=VARIANTS, default="leiden",
@@ -261,7 +271,7 @@ def _add_analysis_options(parser):
                         "lose them (slip)")
     parser.add_argument("--k", type=_positive(int, "k"), default=None,
                         help="only the lowest K modes (sparse shift-invert); default: all modes "
-                        "(dense) up to 15000 dof")
+                        f"(dense) up to {DENSE_MAX_DOF} dof, else the lowest {DEFAULT_K}")
     parser.add_argument("--vectors", action="store_true",
                         help="also compute eigenvectors: participation ratio and rotational weight")
     parser.add_argument("--force", action="store_true", help="analyse packings that did not converge")
@@ -319,7 +329,8 @@ def build_parser():
     ds = sub.add_parser("dos", help="density of vibrational states",
                         description="Pooled density of states per (mu, p target, analysis), from "
                         "packing files (modes computed here) or modes files (fricjam modes --out).")
-    ds.add_argument("files", nargs="+", help="packing or modes HDF5 files")
+    ds.add_argument("files", nargs="+", help="packing or modes HDF5 files (the analysis options "
+                    "below apply to packing files; modes files keep the options they were made with)")
     ds.add_argument("--plot", default=None, help="write a figure of D(omega) and I(omega) (png, pdf, svg)")
     ds.add_argument("--bin-width", type=_positive(float, "bin-width"), default=None,
                     help="histogram bin width (default 0.05 in omega/p^(1/6))")

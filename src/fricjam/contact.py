@@ -185,7 +185,7 @@ def hertz_energy(delta, rstar, law):
 
 @njit
 def lever_arms(ri, rj, r, delta, law):
-    """Lever arms and their overlap derivatives.
+    """Lever arms and their derivatives with respect to the centre distance r.
 
     Returns
     -------

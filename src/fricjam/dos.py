@@ -21,7 +21,7 @@ from .modes import N_TRANSLATIONS
 
 #: default histogram bin width in scaled frequency omega / p^(1/6) (physics.md 5: 0.05 - 0.1)
 BIN_WIDTH = 0.05
-_OPTIONS = ("variant", "friction", "mobilized")
+_OPTIONS = ("variant", "friction", "mobilized", "mu")
 
 
 @dataclass(frozen=True)
@@ -81,12 +81,12 @@ class DensityOfStates:
             D(omega) per bin; sums times widths to the fraction of modes inside the edges (1 for
             complete spectra with the default range).
         """
+        if bin_width is not None and not bin_width > 0:
+            raise ValueError(f"bin_width must be positive, got {bin_width!r}")
         hi = self.omega[-1] if self.complete else self.omega_max
         lo = min(0.0, float(self.omega[0]))
         if bins is None:
-            width = bin_width or (BIN_WIDTH if self.scaled else (hi - lo) / 50)
-            if not width > 0:
-                raise ValueError(f"bin_width must be positive, got {bin_width!r}")
+            width = bin_width or (BIN_WIDTH if self.scaled else max(hi - lo, 1e-300) / 50)
             bins = lo + width * np.arange(int(math.ceil((hi - lo) / width)) + 1)
             if bins[-1] < hi:
                 bins = np.append(bins, bins[-1] + width)
@@ -105,7 +105,8 @@ def density_of_states(modes, scale=True):
     Parameters
     ----------
     modes : sequence of fricjam.modes.Modes
-        One per packing, all computed with the same variant, friction and mobilized options.
+        One per packing, all of the same mu, computed with the same variant, friction and
+        mobilized options and network thresholds.
     scale : bool
         Divide frequencies by p^(1/6).
 
@@ -116,10 +117,14 @@ def density_of_states(modes, scale=True):
     modes = list(modes)
     if not modes:
         raise ValueError("density_of_states needs at least one set of modes, got none")
-    options = {tuple(m.meta.get(k) for k in _OPTIONS) for m in modes}
+    def key(m):
+        net = m.meta.get("network", {})
+        return tuple(str(m.meta.get(k)) for k in _OPTIONS) + (net.get("f_tol"), net.get("mobilized_tol"))
+
+    options = {key(m) for m in modes}
     if len(options) > 1:
-        raise ValueError(f"cannot pool spectra computed with different options {sorted(options)} "
-                         f"({', '.join(_OPTIONS)})")
+        raise ValueError(f"cannot pool spectra with different options {sorted(options)} "
+                         f"({', '.join(_OPTIONS)}, f_tol, mobilized_tol)")
     omegas, n_modes, top = [], 0, math.inf
     for m in modes:
         factor = m.meta["pressure"] ** (1 / 6) if scale else 1.0
@@ -128,8 +133,7 @@ def density_of_states(modes, scale=True):
         n_modes += m.n_dof - N_TRANSLATIONS
         if not m.complete:
             top = min(top, float(m.frequencies[-1]) / factor)
-    meta = dict(zip(_OPTIONS, next(iter(options))))
-    meta["mu"] = sorted({m.meta["mu"] for m in modes}, key=str)
+    meta = {k: modes[0].meta.get(k) for k in _OPTIONS}
     meta["pressure"] = [m.meta["pressure"] for m in modes]
     return DensityOfStates(omega=np.sort(np.concatenate(omegas)), n_modes=n_modes,
                            omega_max=top, scaled=scale, n_packings=len(modes), meta=meta)

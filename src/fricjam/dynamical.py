@@ -31,6 +31,9 @@ Variants (``variant``):
 ``"unstressed"``
     ``k_n`` and ``k_t`` only.
 
+``friction="off"`` drops the tangential springs *and* forces (translations only; for a frictional
+packing this is the network's normal-force skeleton, not a Jacobian of its forces).
+
 Mobilized contacts (``mobilized``): ``"stick"`` (default, Somfai et al. 2007) keeps their
 tangential springs, which is the Jacobian of the kernel with the Coulomb cap lifted; ``"slip"``
 sets ``k_t = 0`` on them (free slip, Henkes et al. 2010), keeping the ``f_t`` terms of ``"full"``.
@@ -43,7 +46,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .grains import masses
-from .network import F_TOL, MOBILIZED_TOL, check_friction, contact_network
+from .network import F_TOL, MOBILIZED_TOL, check_friction, contact_network, min_contacts
 
 #: matrix variants (module docstring)
 VARIANTS = ("leiden", "full", "unstressed")
@@ -68,6 +71,8 @@ class DynamicalMatrix:
         The options in force.
     pressure : float
         Achieved pressure p / (E_eff <D>) of the packing.
+    symmetric : bool
+        True unless non-symmetric terms are present (``"full"`` with tangential forces).
     """
 
     stiffness: sp.csr_array
@@ -77,6 +82,7 @@ class DynamicalMatrix:
     friction: str
     mobilized: str
     pressure: float
+    symmetric: bool
 
     @property
     def dof_per_grain(self):
@@ -85,11 +91,6 @@ class DynamicalMatrix:
     @property
     def n_dof(self):
         return self.stiffness.shape[0]
-
-    @property
-    def symmetric(self):
-        """True for the variants that are symmetric by construction."""
-        return self.variant != "full"
 
     def matrix(self):
         """The dynamical matrix D = M^(-1/2) K M^(-1/2), sparse CSR [1 / time^2]."""
@@ -152,9 +153,10 @@ def dynamical_matrix(packing, variant="leiden", friction="packing", mobilized="s
     net = contact_network(packing, friction, f_tol=f_tol, mobilized_tol=mobilized_tol,
                           remove_rattlers=remove_rattlers)
     if net.n_grains == 0:
+        need = min_contacts(packing.law.frictional and friction != "off")
         raise ValueError(f"every grain is a rattler under the rule of friction={friction!r} "
-                         f"(fewer than {2 if packing.law.frictional and friction != 'off' else 3} "
-                         "force-bearing contacts): there is no rigid network to analyse")
+                         f"(fewer than {need} force-bearing contacts): there is no rigid network "
+                         "to analyse")
     rotations = net.rotations
     table = contact_table(packing, rotations)
     sel = net.contacts
@@ -178,8 +180,8 @@ def dynamical_matrix(packing, variant="leiden", friction="packing", mobilized="s
             k_t[net.mobilized[sel]] = 0.0
         g_xi = _vector(-t, -lever[:, 0] / ri, t, -lever[:, 1] / rj)
         blocks += _outer(k_t, g_xi, g_xi)
+        f_t = table["f_t"][sel]
         if variant == "full":
-            f_t = table["f_t"][sel]
             blocks += _outer(f_t / r, g_n, g_t)
             blocks += _outer(f_t, _vector(zero2, rate[:, 0] / ri, zero2, rate[:, 1] / rj), g_n)
             if packing.law.tangential == "mindlin":
@@ -198,7 +200,8 @@ def dynamical_matrix(packing, variant="leiden", friction="packing", mobilized="s
     m, inertia = masses(packing.radii[live], packing.shape, packing.density)
     mass = np.stack([m, m, inertia / packing.radii[live] ** 2][:d], axis=1).ravel()
     return DynamicalMatrix(stiffness=stiffness, mass=mass, network=net, variant=variant,
-                           friction=friction, mobilized=mobilized, pressure=packing.pressure)
+                           friction=friction, mobilized=mobilized, pressure=packing.pressure,
+                           symmetric=variant != "full" or not (rotations and f_t.any()))
 
 
 def contact_table(packing, rotations):

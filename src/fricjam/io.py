@@ -11,8 +11,8 @@ Packing layout (schema version :data:`SCHEMA`):
 
 Modes layout (format ``"fricjam-modes"``, schema :data:`MODES_SCHEMA`): one group ``modes_0000``,
 ``modes_0001``, ... per packing, with datasets ``eigenvalues``, ``imag`` and, if computed,
-``participation`` and ``rotational_weight``, and attributes ``n_dof``, ``complete``, ``zero_tol``
-and ``meta`` (JSON: packing, analysis options, network summary, source file).
+``participation`` and ``rotational_weight``, and attributes ``n_dof``, ``complete``, ``norm``,
+``zero_tol`` and ``meta`` (JSON: packing, analysis options, network summary, source file).
 
 Files are written to a temporary name in the target directory and renamed, so a killed writer
 never leaves a partial file under the final name.
@@ -21,6 +21,7 @@ never leaves a partial file under the final name.
 import json
 import os
 import tempfile
+from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
 
@@ -42,12 +43,27 @@ _UNITS = {
 }
 
 
-def atomic_path(path):
-    """A temporary sibling name for ``path`` (same directory, so the rename is atomic)."""
+def check_output_dir(path):
+    """``path`` as a Path, after checking that its directory exists (FileNotFoundError if not)."""
     path = Path(path)
+    if not path.parent.is_dir():
+        raise FileNotFoundError(f"output directory {str(path.parent)!r} does not exist")
+    return path
+
+
+@contextmanager
+def atomic_write(path):
+    """Yield a temporary sibling of ``path`` to write; rename it to ``path`` on success and
+    delete it on any failure, so that a killed writer never leaves a partial file."""
+    path = check_output_dir(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
-    return Path(tmp)
+    tmp = Path(tmp)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def save_packing(packing, path):
@@ -58,28 +74,19 @@ def save_packing(packing, path):
     pathlib.Path
         The path written.
     """
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise FileNotFoundError(f"output directory {str(path.parent)!r} does not exist")
-    tmp = atomic_path(path)
-    try:
-        with h5py.File(tmp, "w") as f:
-            f.attrs["format"] = FORMAT
-            f.attrs["schema"] = SCHEMA
-            f.attrs["fricjam_version"] = packing.version
-            for key in ("shape", "density", "pressure_target", "pressure", "phi", "seed"):
-                f.attrs[key] = getattr(packing, key)
-            f.attrs["law"] = json.dumps(packing.law.to_dict())
-            f.attrs["protocol"] = json.dumps(packing.protocol)
-            f.attrs["convergence"] = json.dumps(asdict(packing.convergence))
-            for name in Packing.ARRAYS:
-                d = f.create_dataset(name, data=getattr(packing, name))
-                d.attrs["units"] = _UNITS[name]
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
+    with atomic_write(path) as tmp, h5py.File(tmp, "w") as f:
+        f.attrs["format"] = FORMAT
+        f.attrs["schema"] = SCHEMA
+        f.attrs["fricjam_version"] = packing.version
+        for key in ("shape", "density", "pressure_target", "pressure", "phi", "seed"):
+            f.attrs[key] = getattr(packing, key)
+        f.attrs["law"] = json.dumps(packing.law.to_dict())
+        f.attrs["protocol"] = json.dumps(packing.protocol)
+        f.attrs["convergence"] = json.dumps(asdict(packing.convergence))
+        for name in Packing.ARRAYS:
+            d = f.create_dataset(name, data=getattr(packing, name))
+            d.attrs["units"] = _UNITS[name]
+    return Path(path)
 
 
 def load_packing(path):
@@ -116,8 +123,6 @@ def load_packing(path):
             raise ValueError(f"{str(path)!r} is a corrupt packing file: {e}") from None
 
 
-
-
 def file_format(path):
     """The ``format`` attribute of a fricjam HDF5 file ("fricjam-packing" or "fricjam-modes").
 
@@ -149,36 +154,29 @@ def _open(path, fmt, schema, kind):
 
 
 def save_modes(modes, path):
-    """Write a list of :class:`fricjam.modes.Modes` to one HDF5 file (atomically)."""
-    import numpy as np
-
+    """Write a non-empty list of :class:`fricjam.modes.Modes` to one HDF5 file (atomically)."""
     from . import __version__
 
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise FileNotFoundError(f"output directory {str(path.parent)!r} does not exist")
-    tmp = atomic_path(path)
-    try:
-        with h5py.File(tmp, "w") as f:
-            f.attrs["format"] = MODES_FORMAT
-            f.attrs["schema"] = MODES_SCHEMA
-            f.attrs["fricjam_version"] = __version__
-            for k, m in enumerate(modes):
-                g = f.create_group(f"modes_{k:04d}")
-                g.create_dataset("eigenvalues", data=m.eigenvalues).attrs["units"] = "1/t0^2"
-                g.create_dataset("imag", data=m.imag).attrs["units"] = "1/t0^2"
-                for name in ("participation", "rotational_weight"):
-                    if getattr(m, name) is not None:
-                        g.create_dataset(name, data=np.asarray(getattr(m, name)))
-                g.attrs["n_dof"] = m.n_dof
-                g.attrs["complete"] = m.complete
-                g.attrs["zero_tol"] = m.zero_tol
-                g.attrs["meta"] = json.dumps(m.meta)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
+    modes = list(modes)
+    if not modes:
+        raise ValueError("save_modes needs at least one set of modes, got none")
+    with atomic_write(path) as tmp, h5py.File(tmp, "w") as f:
+        f.attrs["format"] = MODES_FORMAT
+        f.attrs["schema"] = MODES_SCHEMA
+        f.attrs["fricjam_version"] = __version__
+        for k, m in enumerate(modes):
+            g = f.create_group(f"modes_{k:04d}")
+            g.create_dataset("eigenvalues", data=m.eigenvalues).attrs["units"] = "1/t0^2"
+            g.create_dataset("imag", data=m.imag).attrs["units"] = "1/t0^2"
+            for name in ("participation", "rotational_weight"):
+                if getattr(m, name) is not None:
+                    g.create_dataset(name, data=getattr(m, name))
+            g.attrs["n_dof"] = m.n_dof
+            g.attrs["complete"] = m.complete
+            g.attrs["zero_tol"] = m.zero_tol
+            g.attrs["norm"] = m.norm
+            g.attrs["meta"] = json.dumps(m.meta)
+    return Path(path)
 
 
 def load_modes(path):
@@ -196,7 +194,8 @@ def load_modes(path):
                     n_dof=int(g.attrs["n_dof"]), complete=bool(g.attrs["complete"]),
                     participation=g["participation"][()] if "participation" in g else None,
                     rotational_weight=g["rotational_weight"][()] if "rotational_weight" in g else None,
-                    meta=json.loads(g.attrs["meta"]), zero_tol=float(g.attrs["zero_tol"])))
+                    norm=float(g.attrs["norm"]), meta=json.loads(g.attrs["meta"]),
+                    zero_tol=float(g.attrs["zero_tol"])))
         except (KeyError, TypeError, json.JSONDecodeError) as e:
             raise ValueError(f"{str(path)!r} is a corrupt modes file: {e}") from None
         if not out:

@@ -11,10 +11,15 @@ on two cores); the lowest ``k`` modes by sparse shift-invert Lanczos (ARPACK wit
 factorization of ``D - sigma I``, ``sigma`` slightly below zero) when ``k`` is given or the matrix
 is larger.
 
-Zero modes are eigenvalues with ``|lambda| <= zero_tol * lambda_max`` (default :data:`ZERO_TOL` =
-1e-10, i.e. frequencies below 1e-5 omega_max; the dense solver resolves eigenvalues to about
-1e-16 lambda_max and the softest physical modes of jammed packings sit far above).  After rattler
-removal a stable packing has exactly the 2 global translations.
+Zero modes are eigenvalues with ``|lambda| <= zero_tol * ||D||_inf`` (the largest absolute row
+sum of D, an upper bound on lambda_max that does not depend on how many modes were computed;
+default :data:`ZERO_TOL` = 1e-10, i.e. frequencies below ~1e-5 omega_max; the dense solver
+resolves eigenvalues to about 1e-16 lambda_max and the softest physical modes of jammed packings
+sit far above).  After rattler removal a stable packing has exactly the 2 global translations.
+
+For ``"full"`` with the sparse solver, ARPACK picks the k eigenvalues nearest ``sigma`` in the
+complex plane; a complex pair can be split at the boundary, so the partial spectrum is exact only
+up to a few modes below its top.
 """
 
 from dataclasses import dataclass, field
@@ -57,6 +62,8 @@ class Modes:
         Fraction of the mass-weighted mode in the rotational coordinates s.
     vectors : ndarray, shape (n_dof, k) or None
         Mass-weighted eigenvectors (columns), if requested.
+    norm : float
+        ||D||_inf, the scale of the zero-mode threshold [1 / t0^2].
     meta : dict
         Packing and analysis description (mu, pressure, N, N', variant, friction, mobilized,
         network summary, source), JSON-ready.
@@ -70,6 +77,7 @@ class Modes:
     participation: np.ndarray | None = None
     rotational_weight: np.ndarray | None = None
     vectors: np.ndarray | None = None
+    norm: float = 0.0
     meta: dict = field(default_factory=dict)
     zero_tol: float = ZERO_TOL
 
@@ -80,13 +88,9 @@ class Modes:
         return np.sign(lam) * np.sqrt(np.abs(lam))
 
     @property
-    def _scale(self):
-        return float(np.max(np.abs(self.eigenvalues))) if len(self.eigenvalues) else 0.0
-
-    @property
     def zero(self):
-        """Mask of zero modes, |lambda| <= zero_tol * max |lambda| computed."""
-        return np.abs(self.eigenvalues) <= self.zero_tol * self._scale
+        """Mask of zero modes, |lambda| <= zero_tol * ||D||_inf."""
+        return np.abs(self.eigenvalues) <= self.zero_tol * self.norm
 
     @property
     def n_zero(self):
@@ -94,8 +98,8 @@ class Modes:
 
     @property
     def n_negative(self):
-        """Number of unstable directions, lambda below -zero_tol * max |lambda|."""
-        return int(np.count_nonzero(self.eigenvalues < -self.zero_tol * self._scale))
+        """Number of unstable directions, lambda below -zero_tol * ||D||_inf."""
+        return int(np.count_nonzero(self.eigenvalues < -self.zero_tol * self.norm))
 
     @property
     def max_imag_ratio(self):
@@ -158,8 +162,9 @@ def vibrational_modes(packing, variant="leiden", friction="packing", mobilized="
     -------
     Modes
     """
-    if k is not None and (int(k) != k or k < 1):
-        raise ValueError(f"k must be a positive integer, got {k!r}")
+    if k is not None and (int(k) != k or k < N_TRANSLATIONS + 1):
+        raise ValueError(f"k must be an integer >= {N_TRANSLATIONS + 1} (the translations and at "
+                         f"least one vibrational mode), got {k!r}")
     if not (0 < zero_tol < 1):
         raise ValueError(f"zero_tol must be in (0, 1), got {zero_tol!r}")
     dm = dynamical_matrix(packing, variant, friction, mobilized, force=force, **network)
@@ -185,8 +190,9 @@ def vibrational_modes(packing, variant="leiden", friction="packing", mobilized="
         "shape": packing.shape, "converged": packing.converged, "source": source,
         "network": net.summary(),
     }
+    norm = float(abs(d).sum(axis=1).max())
     return Modes(eigenvalues=lam, imag=imag, n_dof=n, complete=k is None, participation=part,
-                 rotational_weight=rot, vectors=vec if vectors else None,
+                 rotational_weight=rot, vectors=vec if vectors else None, norm=norm,
                  meta=_jsonable(meta), zero_tol=zero_tol)
 
 

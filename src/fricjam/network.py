@@ -126,9 +126,12 @@ class Network:
     n_m : float
         N_m / N' = zeta z / 2, mobilized contacts per non-rattler.
     z_iso : float
-        The (generalized) isostatic contact number: 3 + n_m with rotations, 4 without.
+        The isostatic contact number: 3 (= d + 1) with rotations, 4 (= 2 d) without.
+    z_iso_m : float
+        The generalized isostatic value 3 + n_m with rotations (each fully mobilized contact
+        adds one equation, |f_t| = mu f_n; Shundyak et al. 2007), 4 without.
     delta_z : float
-        z - 3 with rotations (frictional and mu = 0+), z - 4 without.
+        z - z_iso: z - 3 with rotations (frictional and mu = 0+), z - 4 without.
     f_tol, mobilized_tol : float
         The thresholds in force.
     """
@@ -145,6 +148,7 @@ class Network:
     mobilized_fraction: float
     n_m: float
     z_iso: float
+    z_iso_m: float
     delta_z: float
     f_tol: float
     mobilized_tol: float
@@ -167,7 +171,7 @@ class Network:
             "contacts": self.n_contacts, "mobilized": int(self.mobilized.sum()),
             "z": self.z, "z_all": self.z_all, "rattler_fraction": self.rattler_fraction,
             "mobilized_fraction": self.mobilized_fraction, "n_m": self.n_m,
-            "z_iso": self.z_iso, "delta_z": self.delta_z,
+            "z_iso": self.z_iso, "z_iso_m": self.z_iso_m, "delta_z": self.delta_z,
             "f_tol": self.f_tol, "mobilized_tol": self.mobilized_tol,
         }
 
@@ -208,11 +212,10 @@ def contact_network(packing, friction="packing", *, f_tol=F_TOL, mobilized_tol=M
     else:
         rattler = np.zeros(n, dtype=bool)
     contacts = bearing & ~(rattler[pairs[:, 0]] | rattler[pairs[:, 1]])
-    mu = packing.mu
-    if packing.law.frictional and np.isfinite(mu) and friction != "off":
-        mobilized = contacts & (np.abs(packing.f_t) >= (1.0 - mobilized_tol) * mu * packing.f_n)
-    else:
+    if friction == "off":
         mobilized = np.zeros_like(contacts)
+    else:  # Packing.mobilization is 0 at mu = 0 and mu = inf
+        mobilized = contacts & (packing.mobilization >= 1.0 - mobilized_tol)
     n_live = int(np.count_nonzero(~rattler))
     n_c = int(np.count_nonzero(contacts))
     n_mob = int(np.count_nonzero(mobilized))
@@ -220,12 +223,13 @@ def contact_network(packing, friction="packing", *, f_tol=F_TOL, mobilized_tol=M
     index[~rattler] = np.arange(n_live)
     z = 2.0 * n_c / n_live if n_live else 0.0
     n_m = n_mob / n_live if n_live else 0.0
+    z_iso = 3.0 if rotations else 4.0
     return Network(
         friction=friction, rotations=rotations, rattler=rattler, contacts=contacts,
         mobilized=mobilized, index=index, z=z, z_all=2.0 * int(bearing.sum()) / n,
         rattler_fraction=float(rattler.mean()),
         mobilized_fraction=n_mob / n_c if n_c else 0.0, n_m=n_m,
-        z_iso=3.0 + n_m if rotations else 4.0, delta_z=z - (3.0 if rotations else 4.0),
+        z_iso=z_iso, z_iso_m=z_iso + n_m if rotations else z_iso, delta_z=z - z_iso,
         f_tol=float(f_tol), mobilized_tol=float(mobilized_tol),
     )
 
@@ -237,10 +241,12 @@ def sensitivity(packing, friction="packing", f_tols=(0.0, 1e-10, 1e-8, 1e-6, 1e-
     Returns
     -------
     dict
-        ``{"z": [(f_tol, z), ...], "n_m": [(mobilized_tol, n_m), ...]}``, the other threshold at
-        its default.
+        ``{"z": [(f_tol, z), ...], "contacts": [(f_tol, N_c'), ...],
+        "n_m": [(mobilized_tol, n_m), ...]}``, the other threshold at its default.
     """
+    nets = [contact_network(packing, friction, f_tol=t) for t in f_tols]
     return {
-        "z": [(t, contact_network(packing, friction, f_tol=t).z) for t in f_tols],
+        "z": [(t, net.z) for t, net in zip(f_tols, nets)],
+        "contacts": [(t, net.n_contacts) for t, net in zip(f_tols, nets)],
         "n_m": [(t, contact_network(packing, friction, mobilized_tol=t).n_m) for t in mobilized_tols],
     }

@@ -168,8 +168,11 @@ class Packing:
 
     @property
     def z_all(self):
-        """Contacts per grain, rattlers included (2 C / N)."""
-        return 2.0 * len(self.f_n) / self.n
+        """Force-bearing contacts per grain, rattlers included (2 N_c / N; see
+        :func:`fricjam.network.contact_network` for the threshold)."""
+        from .network import contact_network
+
+        return contact_network(self).z_all
 
     @property
     def mobilization(self):
@@ -199,11 +202,12 @@ class Packing:
             "phi": self.phi,
             "contacts": int(len(self.f_n)),
             "z": net.z,
-            "z_all": self.z_all,
+            "z_all": net.z_all,
             "rattlers": int(net.rattler.sum()),
             "rattler_fraction": net.rattler_fraction,
             "mobilized_fraction": net.mobilized_fraction,
             "z_iso": net.z_iso,
+            "z_iso_m": net.z_iso_m,
             "delta_z": net.delta_z,
             "shear_stress": float(self.stress[0, 1]),
             "seed": self.seed,

@@ -40,8 +40,7 @@ def plot_dos(states, ax=None, labels=None, integrated=False, bin_width=None):
         states = [states]
     ax = _axes(ax)
     if labels is None:
-        labels = [f"mu={', '.join(map(str, s.meta['mu']))}, p={np.mean(s.meta['pressure']):.2g}"
-                  for s in states]
+        labels = [f"mu={s.meta['mu']}, p={np.mean(s.meta['pressure']):.2g}" for s in states]
     for s, label in zip(states, labels):
         if integrated:
             omega, value = s.curve()
@@ -60,16 +59,11 @@ def plot_dos(states, ax=None, labels=None, integrated=False, bin_width=None):
 
 def save_figure(ax, path):
     """Write the figure of ``ax`` to ``path`` atomically (format from the suffix)."""
-    import os
     from pathlib import Path
 
-    from .io import atomic_path
+    from .io import atomic_write
 
     path = Path(path)
-    tmp = atomic_path(path)
-    try:
+    with atomic_write(path) as tmp:
         ax.figure.savefig(tmp, format=path.suffix.lstrip(".") or "png", dpi=150)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
     return path
