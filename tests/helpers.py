@@ -29,3 +29,30 @@ def momentum_and_spin(e, origin):
     r = e.pos - origin
     lz = np.sum(m * (r[:, 0] * e.vel[:, 1] - r[:, 1] * e.vel[:, 0])) + np.sum(e.inertia * e.omega)
     return p, lz
+
+
+def packing_from_engine(engine, pressure_target=1e-3):
+    """A hand-made Packing (flagged not converged) of an engine's current state."""
+    c = engine.contacts()
+    n = engine.n
+    conv = fricjam.Convergence(False, 0, 0, 0, 0, True, 0, 0, 0, 0, 0, "hand-made")
+    return fricjam.Packing(
+        positions=engine.pos, radii=engine.radii, cell=engine.cell, angles=np.zeros(n),
+        velocities=np.zeros((n, 2)), angular_velocities=np.zeros(n), contact_pairs=c["pairs"],
+        overlap=c["overlap"], f_n=c["f_n"], f_t=c["f_t"], k_n=c["k_n"], k_t=c["k_t"],
+        contact_history=c["history"], law=engine.law, shape=engine.shape, density=engine.density,
+        pressure_target=pressure_target, pressure=engine.pressure,
+        phi=engine.packing_fraction(), stress=engine.stress(c), seed=0, protocol={},
+        convergence=conv, version=fricjam.__version__)
+
+
+def triangular_crystal(nx=6, ny=6, spacing=0.99, mu=0.0):
+    """Equal discs (D = 1) on a triangular lattice of the given spacing in a periodic cell."""
+    rows = []
+    for j in range(ny):
+        for i in range(nx):
+            rows.append(((i + 0.5 * (j % 2)) * spacing, j * spacing * np.sqrt(3) / 2))
+    cell = np.diag([nx * spacing, ny * spacing * np.sqrt(3) / 2])
+    e = fricjam.Engine(np.array(rows) + 0.1, np.full(nx * ny, 0.5), cell, fricjam.ContactLaw(mu=mu))
+    e.evaluate()
+    return packing_from_engine(e)

@@ -13,7 +13,7 @@ from fricjam.dynamical import VARIANTS, dynamical_matrix
 from fricjam.modes import mode_shape, vibrational_modes
 from fricjam.network import contact_network, sensitivity
 
-from helpers import control
+from helpers import control, packing_from_engine
 
 
 # -- helpers ----------------------------------------------------------------------------------
@@ -233,20 +233,11 @@ def test_slip_removes_the_springs_of_mobilized_contacts(frictional_packing):
 
 # -- mass weighting ---------------------------------------------------------------------------
 def two_grain_packing(mu=math.inf, delta=0.01, radii=(0.5, 0.6)):
-    side = 20.0
     r = sum(radii) - delta
-    pos = np.array([[5.0, 5.0], [5.0 + r, 5.0]])
-    law = ContactLaw(mu=mu)
-    engine = fricjam.Engine(pos, np.array(radii), box.square(side), law)
-    c = engine.contacts()
-    conv = fricjam.Convergence(False, 0, 0, 0, 0, True, 0, 0, 0, 0, 0, "hand-made")
-    return fricjam.Packing(
-        positions=engine.pos, radii=engine.radii, cell=engine.cell, angles=np.zeros(2),
-        velocities=np.zeros((2, 2)), angular_velocities=np.zeros(2), contact_pairs=c["pairs"],
-        overlap=c["overlap"], f_n=c["f_n"], f_t=c["f_t"], k_n=c["k_n"], k_t=c["k_t"],
-        contact_history=c["history"], law=law, shape="sphere", density=1.0, pressure_target=1e-3,
-        pressure=1e-3, phi=0.0, stress=np.zeros((2, 2)), seed=0, protocol={}, convergence=conv,
-        version=fricjam.__version__)
+    engine = fricjam.Engine(np.array([[5.0, 5.0], [5.0 + r, 5.0]]), np.array(radii), box.square(20.0),
+                            ContactLaw(mu=mu))
+    engine.evaluate()
+    return packing_from_engine(engine)
 
 
 def test_disc_on_one_tangential_spring_has_frequency_sqrt_kt_l2_over_i():

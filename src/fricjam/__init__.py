@@ -9,6 +9,8 @@ Quick tour::
     net = fricjam.contact_network(packing)           # z, rattlers, mobilization, Delta z
     modes = fricjam.vibrational_modes(packing)       # translations + rotations, rattlers removed
     dos = fricjam.density_of_states([modes])         # frequencies / p^(1/6)
+    moduli = fricjam.elastic_moduli(packing)         # K, G, tensor by linear response
+    check = fricjam.strain_experiment(packing)       # the same by a small-strain DEM run
 """
 
 import logging
@@ -19,15 +21,18 @@ from .contact import ContactLaw  # noqa: E402
 from .engine import Engine  # noqa: E402
 from .dos import DensityOfStates, density_of_states  # noqa: E402
 from .dynamical import DynamicalMatrix, dynamical_matrix  # noqa: E402
+from .elasticity import FloppyNetworkError, Moduli, elastic_moduli  # noqa: E402
 from .io import load_modes, load_packing, save_modes, save_packing  # noqa: E402
 from .modes import Modes, vibrational_modes  # noqa: E402
 from .network import Network, contact_network  # noqa: E402
 from .packing import Convergence, Packing  # noqa: E402
 from .protocol import Protocol, Tolerances, prepare  # noqa: E402
+from .strain import StrainResponse, strain_experiment  # noqa: E402
 
-__all__ = ["ContactLaw", "Convergence", "DensityOfStates", "DynamicalMatrix", "Engine", "Modes",
-           "Network", "Packing", "Protocol", "Tolerances", "contact_network", "density_of_states",
-           "dynamical_matrix", "load_modes", "load_packing", "prepare", "save_modes",
-           "save_packing", "vibrational_modes", "__version__"]
+__all__ = ["ContactLaw", "Convergence", "DensityOfStates", "DynamicalMatrix", "Engine",
+           "FloppyNetworkError", "Modes", "Moduli", "Network", "Packing", "Protocol",
+           "StrainResponse", "Tolerances", "contact_network", "density_of_states",
+           "dynamical_matrix", "elastic_moduli", "load_modes", "load_packing", "prepare",
+           "save_modes", "save_packing", "strain_experiment", "vibrational_modes", "__version__"]
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())

@@ -1,7 +1,7 @@
-"""Command-line interface: ``fricjam pack``, ``info``, ``modes`` and ``dos``.
+"""Command-line interface: ``fricjam pack``, ``info``, ``modes``, ``dos``, ``moduli``, ``strain``.
 
 Exit codes: 0 success; 2 bad input (nothing written); 3 a packing did not converge (it is still
-written, flagged ``converged = False``).
+written, flagged ``converged = False``); 4 ``moduli`` met a network with floppy modes.
 """
 
 import argparse
@@ -255,7 +255,74 @@ def _cmd_dos(args):
     return 0
 
 
-def _add_analysis_options(parser):
+def _cmd_moduli(args):
+    from .elasticity import FloppyNetworkError, elastic_moduli
+
+    inputs = _load_inputs(args.files, args)
+    rows = []
+    for k, (f, pk, _) in enumerate(inputs, 1):
+        t0 = time.perf_counter()
+        try:
+            row = elastic_moduli(pk, args.variant, args.friction, args.mobilized,
+                                 force=args.force).summary()
+        except FloppyNetworkError as e:
+            row = {"mu": pk.mu, "pressure": pk.pressure, "error": str(e)}
+        row["file"], row["wall"] = str(f), time.perf_counter() - t0
+        rows.append(row)
+        if not args.quiet:
+            print(f"[moduli {k}/{len(inputs)}] {f}: {row['wall']:.2f} s", file=sys.stderr)
+    if args.json:
+        json.dump({"moduli": rows}, sys.stdout, indent=2)
+        print()
+    else:
+        print(f"{'file':<40} {'mu':>6} {'p':>9} {'z':>7} {'K':>10} {'G':>10} {'K/p^1/3':>8} "
+              f"{'G/p^1/3':>8} {'G/K':>7} {'K_aff':>10} {'G_aff':>10}")
+        for r in rows:
+            if "error" in r:
+                print(f"{r['file']:<40} {r['mu']!s:>6} {r['pressure']:9.3g}  FLOPPY: {r['error']}")
+                continue
+            print(f"{r['file']:<40} {r['mu']!s:>6} {r['pressure']:9.3g} {r['network']['z']:7.4f} "
+                  f"{r['K']:10.4g} {r['G']:10.4g} {r['K/p^(1/3)']:8.4f} {r['G/p^(1/3)']:8.4f} "
+                  f"{r['G/K']:7.4f} {r['K_affine']:10.4g} {r['G_affine']:10.4g}")
+    return 0 if all("error" not in r for r in rows) else 4
+
+
+def _cmd_strain(args):
+    from .dynamical import check_converged
+    from .elasticity import elastic_moduli
+    from .io import load_packing
+    from .strain import strain_experiment
+
+    pk = load_packing(args.file)
+    check_converged(pk, args.force)
+    progress = None if args.quiet else Progress(label="strain ")
+    exp = strain_experiment(pk, args.eps, mobilized=args.mobilized, force=args.force,
+                            progress=progress)
+    if progress is not None:
+        progress.done()
+    row = exp.summary()
+    lr = elastic_moduli(pk, "full", force=args.force)
+    row["linear_response"] = {"variant": "full", "K": lr.bulk, "G": lr.shear,
+                              "G1": lr.shear_simple, "G2": lr.shear_pure}
+    row["file"] = str(args.file)
+    if args.json:
+        json.dump(row, sys.stdout, indent=2)
+        print()
+        return 0
+    print(f"{args.file}: mu={pk.mu} p={pk.pressure:.4g} eps={exp.eps:.3g} ({exp.steps} steps, "
+          f"{exp.wall:.1f} s)")
+    for name, dem, mat in (("K", exp.bulk, lr.bulk), ("G", exp.shear, lr.shear),
+                           ("G1", exp.shear_simple, lr.shear_simple),
+                           ("G2", exp.shear_pure, lr.shear_pure)):
+        print(f"  {name:<3} strain {dem:12.6g}   linear response {mat:12.6g}   "
+              f"ratio {dem / mat:9.6f}")
+    print(f"  contacts changed {exp.contacts_changed}, past the cap {exp.would_slide}, held "
+          f"{exp.held}, +/- asymmetry {exp.nonlinearity.max():.1e}, force residual "
+          f"{exp.force_residual:.1e}")
+    return 0
+
+
+def _add_analysis_options(parser, modes=True):
     from .dynamical import MOBILIZED, VARIANTS
     from .modes import DEFAULT_K, DENSE_MAX_DOF
     from .network import FRICTION_MODES
@@ -269,11 +336,12 @@ def _add_analysis_options(parser):
     parser.add_argument("--mobilized", choices=MOBILIZED, default="stick",
                         help="fully mobilized contacts keep their springs (stick, default) or "
                         "lose them (slip)")
-    parser.add_argument("--k", type=_positive(int, "k"), default=None,
-                        help="only the lowest K modes (sparse shift-invert); default: all modes "
-                        f"(dense) up to {DENSE_MAX_DOF} dof, else the lowest {DEFAULT_K}")
-    parser.add_argument("--vectors", action="store_true",
-                        help="also compute eigenvectors: participation ratio and rotational weight")
+    if modes:
+        parser.add_argument("--k", type=_positive(int, "k"), default=None,
+                            help="only the lowest K modes (sparse shift-invert); default: all "
+                            f"modes (dense) up to {DENSE_MAX_DOF} dof, else the lowest {DEFAULT_K}")
+        parser.add_argument("--vectors", action="store_true",
+                            help="also compute eigenvectors: participation ratio and rotational weight")
     parser.add_argument("--force", action="store_true", help="analyse packings that did not converge")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     parser.add_argument("--json", action="store_true", help="print JSON on stdout")
@@ -337,6 +405,27 @@ def build_parser():
     ds.add_argument("--unscaled", action="store_true", help="do not scale frequencies by p^(1/6)")
     _add_analysis_options(ds)
     ds.set_defaults(func=_cmd_dos)
+
+    mo = sub.add_parser("moduli", help="bulk and shear moduli by linear response",
+                        description="Elastic tensor, K and G (relaxed and affine) of each packing by "
+                        "linear response of the dynamical matrix, as a table.  Exit status 4 if a "
+                        "network has floppy modes (reported in the table).")
+    mo.add_argument("files", nargs="+", help="packing HDF5 files")
+    _add_analysis_options(mo, modes=False)
+    mo.set_defaults(func=_cmd_moduli)
+
+    st = sub.add_parser("strain", help="small-strain DEM experiment",
+                        description="Apply +-eps of each unit strain, relax with the engine, and "
+                        "print d sigma / d eps beside the linear-response moduli.")
+    st.add_argument("file", help="packing HDF5 file")
+    st.add_argument("--eps", type=_positive(float, "eps"), default=None,
+                    help="strain amplitude (default 1e-3 (1.4 p)^(2/3))")
+    st.add_argument("--mobilized", choices=("stick", "slide"), default="stick",
+                    help="hold fully mobilized contacts elastically (default) or let them slide")
+    st.add_argument("--force", action="store_true", help="run on a packing that did not converge")
+    st.add_argument("--quiet", action="store_true", help="no progress display")
+    st.add_argument("--json", action="store_true", help="print JSON on stdout")
+    st.set_defaults(func=_cmd_strain)
     return p
 
 

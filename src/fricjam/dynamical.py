@@ -41,6 +41,7 @@ sets ``k_t = 0`` on them (free slip, Henkes et al. 2010), keeping the ``f_t`` te
 
 import math
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -52,6 +53,20 @@ from .network import F_TOL, MOBILIZED_TOL, check_friction, contact_network, min_
 VARIANTS = ("leiden", "full", "unstressed")
 #: treatments of fully mobilized contacts
 MOBILIZED = ("stick", "slip")
+
+
+class ContactBlocks(NamedTuple):
+    """Per-contact pieces of K over the local dofs (u_i, [s_i,] u_j, [s_j]) of each contact."""
+
+    blocks: np.ndarray  # (C, m, m), K_c with m = 2 d
+    dof: np.ndarray  # (C, m) global dof of the local ones
+    branch: np.ndarray  # (C, 2) branch vector r n from i to j [length]
+    force: np.ndarray  # (C, 2) contact force on j, f_n n (+ f_t t with rotations) [force]
+
+    @property
+    def d(self):
+        """Dofs per grain (2 or 3)."""
+        return self.dof.shape[1] // 2
 
 
 @dataclass(frozen=True)
@@ -73,6 +88,8 @@ class DynamicalMatrix:
         Achieved pressure p / (E_eff <D>) of the packing.
     symmetric : bool
         True unless non-symmetric terms are present (``"full"`` with tangential forces).
+    contacts : ContactBlocks
+        The per-contact pieces K is assembled from (reused by the linear response).
     """
 
     stiffness: sp.csr_array
@@ -83,6 +100,7 @@ class DynamicalMatrix:
     mobilized: str
     pressure: float
     symmetric: bool
+    contacts: "ContactBlocks"
 
     @property
     def dof_per_grain(self):
@@ -192,6 +210,8 @@ def dynamical_matrix(packing, variant="leiden", friction="packing", mobilized="s
         blocks = blocks[:, keep][:, :, keep]
         d = 2
     dof = np.concatenate([d * i[:, None] + np.arange(d), d * j[:, None] + np.arange(d)], axis=1)
+    force_j = f_n[:, None] * n + (f_t[:, None] * t if rotations else 0.0)
+    pieces = ContactBlocks(blocks=blocks, dof=dof, branch=r[:, None] * n, force=force_j)
     size = d * net.n_grains
     rows = np.broadcast_to(dof[:, :, None], blocks.shape).ravel()
     cols = np.broadcast_to(dof[:, None, :], blocks.shape).ravel()
@@ -201,7 +221,8 @@ def dynamical_matrix(packing, variant="leiden", friction="packing", mobilized="s
     mass = np.stack([m, m, inertia / packing.radii[live] ** 2][:d], axis=1).ravel()
     return DynamicalMatrix(stiffness=stiffness, mass=mass, network=net, variant=variant,
                            friction=friction, mobilized=mobilized, pressure=packing.pressure,
-                           symmetric=variant != "full" or not (rotations and f_t.any()))
+                           symmetric=variant != "full" or not (rotations and f_t.any()),
+                           contacts=pieces)
 
 
 def contact_table(packing, rotations):

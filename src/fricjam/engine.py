@@ -12,8 +12,8 @@ import numpy as np
 from . import box as _box
 from ._jit import njit
 from .contact import N_HISTORY, ContactLaw
-from .forces import (N_RECORD, R_DELTA, R_FN, R_FT, R_KN, R_KT, R_LAM_I, R_LAM_J, R_LI, R_LJ,
-                     R_NX, R_NY, R_R, R_SLIDE, contact_forces, elastic_energy)
+from .forces import (N_RECORD, NO_STRAIN, R_DELTA, R_FN, R_FT, R_KN, R_KT, R_LAM_I, R_LAM_J, R_LI,
+                     R_LJ, R_NX, R_NY, R_R, R_SLIDE, contact_forces, elastic_energy)
 from .grains import INERTIA_FACTOR, check_shape, masses
 from .integrate import (MODE_MD, N_SCALARS, S_BUILDS, S_CONTACTS, S_DT, S_FIRE_ALPHA, S_FIRE_DT,
                         S_FIRE_NPOS, S_NEEDED, S_NPAIRS, S_PRESSURE, S_RATE,
@@ -136,16 +136,17 @@ class Engine:
                 self.pi, self.pj, self.hist, self.spi, self.spj, self.shist, self.record)
 
     # -- stepping -----------------------------------------------------------------------------
-    def evaluate(self, du=None, dtheta=None):
+    def evaluate(self, du=None, dtheta=None, affine=NO_STRAIN):
         """Recompute forces at the current positions, advancing the contact history by the given
-        increments (zero by default, which leaves a consistent history unchanged).
+        increments (zero by default, which leaves a consistent history unchanged); ``affine`` is
+        the affine part of the relative displacements (see :func:`fricjam.forces.contact_forces`).
 
         Returns the contact virial sum f_n r.
         """
         n = len(self.r0)
         self.du[:] = 0.0 if du is None else du
         self.dth[:] = 0.0 if dtheta is None else dtheta
-        virial, ncont = contact_forces(self.pos, self.du, self.dth, self.radii, self.cell,
+        virial, ncont = contact_forces(self.pos, self.du, self.dth, affine, self.radii, self.cell,
                                        self.cell_inv, self.pi, self.pj, int(self.sc[S_NPAIRS]),
                                        self.hist, self.law.params(), self.inv_ci, self.force,
                                        self.torque, self.stiff, False, self.record)
@@ -165,6 +166,28 @@ class Engine:
         self.theta += dth
         self._maybe_rebuild()
         return self.evaluate(du, dth)
+
+    def strain(self, eps):
+        """Apply a homogeneous strain: cell ``H -> (I + eps) H`` and positions ``x -> (I + eps) x``
+        (periodic images follow), then update the contacts with the affine relative
+        displacements ``eps r`` of every pair, boundary-crossing ones included.
+
+        Parameters
+        ----------
+        eps : array_like, shape (2, 2)
+            Displacement gradient (symmetric for a pure strain) [dimensionless].
+        """
+        eps = np.asarray(eps, dtype=np.float64)
+        if eps.shape != (2, 2) or not np.all(np.isfinite(eps)):
+            raise ValueError(f"eps must be a finite 2 x 2 matrix, got {eps!r}")
+        a = np.eye(2) + eps
+        self.pos[:] = self.pos @ a.T
+        self.cell = _box.strained(self.cell, eps)
+        self.cell_inv = np.linalg.inv(self.cell)
+        self.evaluate(affine=np.eye(2) - np.linalg.inv(a))
+        # the list stays valid for strains << skin / cutoff; rebuild so the skin is whole again
+        _box.wrap_inplace(self.pos, self.cell, self.cell_inv)
+        self._build()
 
     def set_scale(self, scale):
         """Change the radius scale factor (an affine radius rescale, no grain motion)."""
@@ -318,7 +341,7 @@ class Engine:
         hist = self.hist[:k].copy()
         f, t, s = np.zeros_like(self.force), np.zeros_like(self.torque), np.zeros_like(self.stiff)
         rec = np.zeros((k, N_RECORD))
-        contact_forces(self.pos, np.zeros_like(self.du), np.zeros_like(self.dth), self.radii,
+        contact_forces(self.pos, np.zeros_like(self.du), np.zeros_like(self.dth), NO_STRAIN, self.radii,
                        self.cell, self.cell_inv, self.pi[:k], self.pj[:k], k, hist,
                        self.law.params(), self.inv_ci, f, t, s, True, rec)
         sel = rec[:, R_DELTA] > 0

@@ -8,6 +8,8 @@ per-contact data.
 
 import math
 
+import numpy as np
+
 from ._jit import njit
 from .box import min_image
 from .contact import H_A, H_FT, H_XI, hertz, hertz_energy, lever_arms, tangential_update
@@ -16,10 +18,12 @@ from .contact import H_A, H_FT, H_XI, hertz, hertz_energy, lever_arms, tangentia
 (R_DELTA, R_FN, R_FT, R_KN, R_KT, R_NX, R_NY, R_R, R_LI, R_LJ, R_LAM_I, R_LAM_J,
  R_SLIDE) = range(13)
 N_RECORD = 13
+#: the ``affine`` argument of :func:`contact_forces` when the cell does not deform
+NO_STRAIN = np.zeros((2, 2))
 
 
 @njit
-def contact_forces(pos, du, dtheta, radii, h, hinv, pi, pj, n_pairs, hist, law, inv_ci,
+def contact_forces(pos, du, dtheta, affine, radii, h, hinv, pi, pj, n_pairs, hist, law, inv_ci,
                    force, torque, stiff, record, out):
     """Evaluate all contacts of a half pair list, in place.
 
@@ -31,6 +35,11 @@ def contact_forces(pos, du, dtheta, radii, h, hinv, pi, pj, n_pairs, hist, law, 
         Displacements of the last step, the source of the tangential slip [length].
     dtheta : ndarray, shape (N,)
         Rotations of the last step, counter-clockwise [rad].
+    affine : ndarray, shape (2, 2)
+        Affine part of the relative displacements, as a map from the current branch vector r of
+        a pair to its increment: ``I - (I + eps)^-1`` after a homogeneous strain ``eps`` of cell
+        and positions (images follow, so a pair across the boundary gets ``eps r_old`` too), zero
+        otherwise (:data:`NO_STRAIN`).
     radii : ndarray, shape (N,)
         Current radii [length].
     h, hinv : ndarray, shape (2, 2)
@@ -99,8 +108,9 @@ def contact_forces(pos, du, dtheta, radii, h, hinv, pi, pj, n_pairs, hist, law, 
             k_t = law.kt_ratio * k_n
             l_i, l_j, lam_i, lam_j = lever_arms(radii[i], radii[j], r, delta, law)
             # t = (-ny, nx); slip of the contact point of j relative to i
-            dxi = (-ny * (du[j, 0] - du[i, 0]) + nx * (du[j, 1] - du[i, 1])
-                   - (l_i * dtheta[i] + l_j * dtheta[j]))
+            rel_x = du[j, 0] - du[i, 0] + affine[0, 0] * dx + affine[0, 1] * dy
+            rel_y = du[j, 1] - du[i, 1] + affine[1, 0] * dx + affine[1, 1] * dy
+            dxi = -ny * rel_x + nx * rel_y - (l_i * dtheta[i] + l_j * dtheta[j])
             f_t, sliding = tangential_update(hist[p], math.sqrt(rstar * delta), k_t, dxi, f_n, law)
             fx -= f_t * ny
             fy += f_t * nx

@@ -32,7 +32,7 @@ from typing import NamedTuple
 
 from ._jit import njit
 from .box import wrap_inplace
-from .forces import contact_forces
+from .forces import NO_STRAIN, contact_forces
 from .neighbors import OK, OVERFLOW, build_pairs, remap_history
 
 # indices into the scalar state array
@@ -90,8 +90,8 @@ def _finish_step(st, ctl, law, inv_ci, h, hinv, p_norm, sc):
     s = sc[S_SCALE]
     dt = sc[S_DT]
     n_pairs = int(sc[S_NPAIRS])
-    virial, ncont = contact_forces(pos, du, dth, radii, h, hinv, pi, pj, n_pairs, hist, law, inv_ci,
-                                   force, torque, stiff, False, record)
+    virial, ncont = contact_forces(pos, du, dth, NO_STRAIN, radii, h, hinv, pi, pj, n_pairs, hist,
+                                   law, inv_ci, force, torque, stiff, False, record)
     sc[S_VIRIAL] = virial
     sc[S_PRESSURE] = virial * p_norm / s
     sc[S_CONTACTS] = ncont

@@ -196,6 +196,34 @@ def vibrational_modes(packing, variant="leiden", friction="packing", mobilized="
                  meta=_jsonable(meta), zero_tol=zero_tol)
 
 
+def spectrum_edge(dm, zero_tol=ZERO_TOL, k=8):
+    """Zero and unstable modes of a dynamical matrix, from its lowest ``k`` eigenvalues.
+
+    Parameters
+    ----------
+    dm : fricjam.dynamical.DynamicalMatrix
+    zero_tol : float
+        Relative threshold, as in :class:`Modes`.
+    k : int
+        How many of the lowest modes to compute (sparse shift-invert; dense for small matrices).
+
+    Returns
+    -------
+    n_zero, n_negative : int
+        Eigenvalues with |lambda| <= zero_tol ||D||_inf, and below -zero_tol ||D||_inf.
+    bound : bool
+        True if every computed eigenvalue was zero or negative: the counts are lower bounds.
+    """
+    d = dm.matrix()
+    if dm.n_dof <= max(4 * k, 64):
+        lam = _dense(d, dm.symmetric, False)[0]
+    else:
+        lam = _sparse(d, dm.symmetric, k, False)[0]
+    tol = zero_tol * float(abs(d).sum(axis=1).max())
+    zero, negative = int(np.count_nonzero(np.abs(lam) <= tol)), int(np.count_nonzero(lam < -tol))
+    return zero, negative, zero + negative == len(lam)
+
+
 def _dense(d, symmetric, vectors):
     a = d.toarray()
     if symmetric:

@@ -1,0 +1,202 @@
+"""Small-strain DEM experiment: the cross-check of the linear-response moduli (``physics.md`` 6).
+
+Each unit strain of the Voigt basis (xx, yy, xy) is applied as an affine step ``+eps`` and
+``-eps`` to a copy of the packing (:meth:`fricjam.engine.Engine.strain`: cell and positions
+deform, the tangential springs of every pair, boundary-crossing ones included, are advanced by the
+affine slip), and the grains are relaxed at fixed cell with the engine's FIRE to the force and
+torque tolerances.  The measured tensor is ``C = -(sigma(+eps) - sigma(-eps)) / (2 eps)``, and the
+moduli follow as in :mod:`fricjam.elasticity`.
+
+Fully mobilized contacts slide under an arbitrarily small strain in one direction, so their DEM
+response is not linear.  ``mobilized="stick"`` (default, the counterpart of the matrix's default)
+lifts the Coulomb cap for the experiment, which holds them elastically, and then checks that no
+other contact went past its cap (``would_slide``); ``mobilized="slide"`` keeps the packing's
+law and reports the contacts at the cap after relaxation.  Contacts that open or close are
+counted (``contacts_changed``); both counts should be zero for a valid linear measurement, and
+``nonlinearity`` (the relative difference between the ``+`` and ``-`` responses) should be small.
+
+The default step ``eps = 1e-3 (1.4 p)^(2/3)`` is a thousandth of the typical overlap.  The
+relaxation tolerances default to 1e-9 (force per <f_n>, torque per <f_n><R>): the stress change
+is ~1e-3 eps/delta of the stress, and soft modes amplify the residual force into stress error.
+"""
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .dynamical import check_converged
+from .elasticity import STRAINS, moduli_from_tensor
+from .network import MOBILIZED_TOL, force_bearing
+from .packing import _jsonable
+
+#: treatments of fully mobilized contacts in the experiment
+EXPERIMENT_MOBILIZED = ("stick", "slide")
+#: names of the Voigt unit strains
+STRAIN_NAMES = ("xx", "yy", "xy")
+
+
+@dataclass(frozen=True)
+class StrainResponse:
+    """Result of a small-strain experiment.
+
+    Attributes
+    ----------
+    eps : float
+        Strain amplitude.
+    tensor : ndarray, shape (3, 3)
+        Measured -d sigma / d eps, Voigt (xx, yy, xy; engineering shear) [E_eff].
+    bulk, shear, shear_simple, shear_pure : float
+        K, G, G_1, G_2 from the tensor.
+    pressure : float
+        Pressure of the unstrained packing.
+    nonlinearity : ndarray, shape (3,)
+        |d sigma(+) + d sigma(-)| / |d sigma(+) - d sigma(-)| per strain (0 for a linear response).
+    contacts_changed : int
+        Force-bearing contacts opened or closed, summed over the six runs.
+    would_slide, held : int
+        Contacts past their Coulomb cap at the end of a run (stick mode: not counting the ``held``
+        mobilized ones, which the experiment holds elastically); maximum over runs.
+    force_residual : float
+        Largest final force residual / <f_n> over the runs.
+    steps : int
+        Relaxation steps, all runs.
+    wall : float
+        Wall time [s].
+    meta : dict
+    """
+
+    eps: float
+    tensor: np.ndarray
+    bulk: float
+    shear: float
+    shear_simple: float
+    shear_pure: float
+    pressure: float
+    nonlinearity: np.ndarray
+    contacts_changed: int
+    would_slide: int
+    held: int
+    force_residual: float
+    steps: int
+    wall: float
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def ratio(self):
+        return self.shear / self.bulk
+
+    def summary(self):
+        return _jsonable({
+            **self.meta, "eps": self.eps, "pressure": self.pressure, "K": self.bulk,
+            "G": self.shear, "G1": self.shear_simple, "G2": self.shear_pure, "G/K": self.ratio,
+            "tensor": self.tensor.tolist(), "nonlinearity": self.nonlinearity.tolist(),
+            "contacts_changed": self.contacts_changed, "would_slide": self.would_slide,
+            "held": self.held, "force_residual": self.force_residual, "steps": self.steps,
+            "wall": self.wall,
+        })
+
+
+def default_eps(pressure):
+    """A thousandth of the typical overlap, 1e-3 (1.4 p)^(2/3)."""
+    return 1e-3 * (1.4 * pressure) ** (2.0 / 3.0)
+
+
+def strain_experiment(packing, eps=None, *, mobilized="stick", tolerances=None, law=None,
+                      max_steps=1_000_000, mobilized_tol=MOBILIZED_TOL, force=False, progress=None):
+    """Measure the elastic tensor by straining and relaxing the packing in the DEM engine.
+
+    Parameters
+    ----------
+    packing : Packing
+    eps : float, optional
+        Strain amplitude, 0 < eps < 1e-2 (default :func:`default_eps`).
+    mobilized : {"stick", "slide"}
+        Treatment of fully mobilized contacts (module docstring).
+    tolerances : fricjam.protocol.Tolerances, optional
+        Force and torque tolerances of the relaxations (default 1e-9 each).
+    law : ContactLaw, optional
+        Contact law of the experiment (default the packing's); e.g. another tangential rule
+        reading the same stored spring forces.
+    max_steps : int
+        Step budget of each relaxation.
+    mobilized_tol : float
+        Tolerance of a fully mobilized contact (:mod:`fricjam.network`).
+    force : bool
+        Run on a packing that is not converged.
+    progress : callable, optional
+        Progress callback of :func:`fricjam.prepare` (stage "strain").
+
+    Returns
+    -------
+    StrainResponse
+    """
+    from .protocol import Protocol, Tolerances, _meets, _Run, residuals
+
+    if mobilized not in EXPERIMENT_MOBILIZED:
+        raise ValueError(f"mobilized must be one of {list(EXPERIMENT_MOBILIZED)}, got {mobilized!r}")
+    check_converged(packing, force)
+    eps = default_eps(packing.pressure) if eps is None else float(eps)
+    if not (0 < eps < 1e-2):
+        raise ValueError(f"eps must be in (0, 1e-2), got {eps!r}")
+    if not (isinstance(max_steps, int) and max_steps > 0):
+        raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
+    tol = tolerances or Tolerances(force=1e-9, torque=1e-9)
+    law = law or packing.law
+    mob = packing.replace(law=law).mobilization >= 1 - mobilized_tol if law.frictional else \
+        np.zeros(len(packing.f_n), dtype=bool)
+    run_law = replace(law, mu=math.inf) if mobilized == "stick" and law.frictional else law
+    base = packing.replace(law=run_law)
+    protocol = Protocol(**packing.protocol.get("protocol", {}))
+    keys0 = _bearing_keys(packing.n, packing.contact_pairs, packing.f_n)
+    t0 = time.perf_counter()
+    stresses, changed, slide, worst, steps = {}, 0, 0, 0.0, 0
+    for k, name in enumerate(STRAIN_NAMES):
+        for sign in (1, -1):
+            engine = base.to_engine()
+            engine.strain(sign * eps * STRAINS[k])
+            run = _Run(engine, run_law, protocol, tol, progress)
+            run.limit = engine.steps + max_steps
+            res = run.relax(packing.pressure, lambda r: _meets(r, tol, pressure=False))
+            c = engine.contacts()
+            stresses[name, sign] = engine.stress(c)
+            changed += len(keys0 ^ _bearing_keys(packing.n, c["pairs"], c["f_n"]))
+            if not law.frictional:
+                over = np.zeros(len(c["f_n"]), dtype=bool)
+            elif mobilized == "stick":  # past the cap, not counting the held mobilized contacts
+                over = (np.abs(c["f_t"]) > law.mu * c["f_n"]) & \
+                    ~_in(c["pairs"], packing.contact_pairs[mob], packing.n)
+            else:  # at the cap after relaxation
+                over = np.abs(c["f_t"]) >= (1 - 1e-12) * law.mu * c["f_n"]
+            slide = max(slide, int(over.sum()))
+            worst = max(worst, residuals(engine, packing.pressure, run_law.frictional, c)["force_residual"])
+            steps += engine.steps
+    tensor = np.zeros((3, 3))
+    nonlinear = np.zeros(3)
+    sigma0 = packing.stress
+    for k, name in enumerate(STRAIN_NAMES):
+        plus, minus = stresses[name, 1] - sigma0, stresses[name, -1] - sigma0
+        d = (plus - minus) / (2 * eps)
+        tensor[:, k] = -np.array([d[0, 0], d[1, 1], 0.5 * (d[0, 1] + d[1, 0])])
+        nonlinear[k] = np.abs(plus + minus).max() / np.abs(plus - minus).max()
+    bulk, shear, g1, g2 = moduli_from_tensor(tensor)
+    meta = {"n": packing.n, "mu": packing.mu, "pressure_target": packing.pressure_target,
+            "seed": packing.seed, "mobilized": mobilized, "tangential": law.tangential,
+            "tolerances": {"force": tol.force, "torque": tol.torque}}
+    return StrainResponse(
+        eps=eps, tensor=tensor, bulk=bulk, shear=shear, shear_simple=g1, shear_pure=g2,
+        pressure=packing.pressure, nonlinearity=nonlinear, contacts_changed=changed,
+        would_slide=slide, held=int(mob.sum()) if mobilized == "stick" else 0,
+        force_residual=float(worst), steps=int(steps), wall=time.perf_counter() - t0,
+        meta=_jsonable(meta))
+
+
+def _bearing_keys(n, pairs, f_n):
+    keep = force_bearing(f_n)
+    return set((pairs[keep, 0] * n + pairs[keep, 1]).tolist())
+
+
+def _in(pairs, subset, n):
+    """Mask of rows of ``pairs`` that appear in ``subset``."""
+    return np.isin(pairs[:, 0] * n + pairs[:, 1], subset[:, 0] * n + subset[:, 1])

@@ -1,0 +1,139 @@
+"""Affine strain, linear-response moduli and the strain experiment (issue 4)."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import fricjam
+from fricjam import box
+from fricjam.elasticity import FloppyNetworkError, elastic_moduli
+from fricjam.protocol import Tolerances
+from fricjam.strain import strain_experiment
+
+from helpers import packing_from_engine, triangular_crystal
+
+
+@pytest.fixture(scope="module")
+def packings():
+    """Converged N = 64 packings at mu = 0, 0.1, 1 and p = 1e-3, 1e-2."""
+    out = {}
+    for mu in (0.0, 0.1, 1.0):
+        for p in (1e-3, 1e-2):
+            pk = fricjam.prepare(64, mu, p, seed=11)
+            assert pk.converged
+            out[mu, p] = pk
+    return out
+
+
+def test_strain_moves_images_and_boundary_pairs_get_the_affine_slip():
+    """Two pairs with the same geometry, one inside the cell and one across its boundary, get
+    the same tangential increment -k_t t . (eps r) from a shear of the cell."""
+    side, r = 10.0, 0.99
+    pos = np.array([[2.0, 5.0], [2.0 + r, 5.0], [side - r / 2, 8.0], [r / 2, 8.0]])
+    e = fricjam.Engine(pos, np.full(4, 0.5), box.square(side), fricjam.ContactLaw(mu=math.inf))
+    e.evaluate()
+    eps = np.array([[0.0, 1e-6], [1e-6, 0.0]])
+    cell0 = e.cell.copy()
+    e.strain(eps)
+    np.testing.assert_allclose(e.cell, (np.eye(2) + eps) @ cell0, rtol=1e-15)
+    c = e.contacts()
+    assert len(c["f_t"]) == 2
+    n = c["normal"]
+    t = np.stack([-n[:, 1], n[:, 0]], axis=1)
+    rvec = c["distance"][:, None] * n
+    expected = -c["k_t"] * np.einsum("ca,ab,cb->c", t, eps, rvec)
+    np.testing.assert_allclose(c["f_t"], expected, rtol=1e-6)
+    assert abs(c["f_t"][0]) > 1e-8 and c["f_t"][0] == pytest.approx(c["f_t"][1], rel=1e-6)
+
+
+def test_triangular_crystal_has_the_analytic_moduli():
+    """Equal frictionless discs, spacing a < D: per grain 3 bonds of stiffness k and force f,
+    p = sqrt(3) f / a, and (no non-affine relaxation by inversion symmetry)
+    K = (sqrt 3 / 2) k + p / 2, G_1 = G_2 = (sqrt 3 / 4) k - (3/4) p."""
+    a = 0.99
+    pk = triangular_crystal(6, 6, a)
+    delta = 1.0 - a
+    k = 2.0 * math.sqrt(0.25 * delta)  # k_n = 2 E_eff sqrt(R* delta), R* = 1/4
+    f = (4.0 / 3.0) * math.sqrt(0.25) * delta**1.5
+    p = math.sqrt(3) * f / a
+    assert pk.pressure == pytest.approx(p, rel=1e-12)
+    m = elastic_moduli(pk, force=True)
+    assert m.bulk == pytest.approx(math.sqrt(3) / 2 * k + p / 2, rel=1e-10)
+    for g in (m.shear_simple, m.shear_pure, m.shear):
+        assert g == pytest.approx(math.sqrt(3) / 4 * k - 0.75 * p, rel=1e-10)
+    assert np.abs(m.displacements).max() < 1e-10 * k  # no non-affine motion
+    s = strain_experiment(pk, 1e-8, force=True)
+    assert s.bulk == pytest.approx(m.bulk, rel=1e-5) and s.shear == pytest.approx(m.shear, rel=1e-5)
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.1, 1.0])
+@pytest.mark.parametrize("p", [1e-3, 1e-2])
+def test_linear_response_agrees_with_the_strain_experiment(packings, mu, p):
+    pk = packings[mu, p]
+    # eps far below the smallest gap of near-contacts (~1e-7 here) and the
+    # distance of stuck contacts from their cap; both are checked
+    exp = strain_experiment(pk, 1e-8)
+    assert exp.contacts_changed == 0 and exp.would_slide == 0
+    assert exp.force_residual < 1e-9
+    scale = max(abs(exp.shear), 0.1 * exp.bulk)  # G of a 64-grain cell can be near zero
+    for variant in ("leiden", "full"):
+        lr = elastic_moduli(pk, variant)
+        assert lr.residual < 1e-10
+        assert lr.bulk == pytest.approx(exp.bulk, rel=0.02)
+        assert abs(lr.shear - exp.shear) < 0.02 * scale
+    if mu > 0:
+        # with the linear force-increment rule the experiment is the full Jacobian exactly
+        # (the default rule rescales f_t on unloading, a piecewise-linear law)
+        tight = Tolerances(force=1e-12, torque=1e-12)
+        exact = strain_experiment(pk, 1e-9, law=replace(pk.law, tangential="mindlin/force"),
+                                  tolerances=tight)
+        assert exact.contacts_changed == 0 and exact.would_slide == 0
+        full = elastic_moduli(pk, "full")
+        np.testing.assert_allclose(exact.tensor, full.tensor, atol=1e-5 * np.abs(full.tensor).max())
+
+
+def test_tensor_symmetries_and_relaxation_lowers_moduli(frictional_packing, frictionless_packing):
+    for pk in (frictional_packing, frictionless_packing):
+        s = -pk.stress  # tensile stress
+        for variant in ("leiden", "unstressed"):
+            m = elastic_moduli(pk, variant)
+            c, scale = m.tensor, np.abs(m.tensor).max()
+            expected = np.array([[0, s[1, 1] - s[0, 0], s[0, 1]],
+                                 [s[0, 0] - s[1, 1], 0, s[0, 1]],
+                                 [-s[0, 1], -s[0, 1], 0]])
+            np.testing.assert_allclose(c - c.T, expected, atol=1e-12 * scale)
+            soft = m.affine_tensor - m.tensor
+            np.testing.assert_allclose(soft, soft.T, atol=1e-12 * scale)
+            assert np.linalg.eigvalsh(soft).min() > -1e-12 * scale
+            assert m.bulk <= m.affine_bulk and m.shear <= m.affine_shear
+        full = elastic_moduli(pk, "full")
+        assert full.stress_asymmetry < 1e-10  # the exact response keeps torque balance
+
+
+def test_floppy_networks_are_reported(frictional_packing):
+    with pytest.raises(FloppyNetworkError, match="floppy mode"):
+        elastic_moduli(frictional_packing, remove_rattlers=False)
+    pk = frictional_packing
+    f_t = np.where(np.arange(len(pk.f_t)) % 3 != 0, pk.mu * pk.f_n, 0.0)
+    slipping = pk.replace(f_t=f_t, contact_history=np.column_stack([f_t, pk.contact_history[:, 1:]]))
+    with pytest.raises(FloppyNetworkError, match=r"at least \d+ floppy mode.*z_iso = 3 \+ n_m = 4\.\d+"):
+        elastic_moduli(slipping, "unstressed", mobilized="slip")
+
+
+def test_bad_elasticity_input(frictional_packing):
+    with pytest.raises(ValueError, match="eps must be in"):
+        strain_experiment(frictional_packing, -1e-7)
+    with pytest.raises(ValueError, match="mobilized must be one of"):
+        strain_experiment(frictional_packing, 1e-7, mobilized="slip")
+    with pytest.raises(ValueError, match="variant must be one of"):
+        elastic_moduli(frictional_packing, "symmetric")
+    bad = frictional_packing.replace(convergence=replace(frictional_packing.convergence, converged=False))
+    for fn in (elastic_moduli, strain_experiment):
+        with pytest.raises(ValueError, match="not converged"):
+            fn(bad)
+    e = fricjam.Engine(np.zeros((1, 2)) + 1.0, [0.5], box.square(5.0), fricjam.ContactLaw(mu=0.0))
+    with pytest.raises(ValueError, match="eps must be a finite 2 x 2"):
+        e.strain(np.eye(3))
+    assert packing_from_engine(e).n == 1
