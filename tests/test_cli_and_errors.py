@@ -36,7 +36,7 @@ def test_pack_and_info_json(tmp_path, capsys):
 
 def test_help_for_every_command(capsys):
     for argv in (["--help"], ["pack", "--help"], ["info", "--help"], ["modes", "--help"],
-                 ["dos", "--help"]):
+                 ["dos", "--help"], ["moduli", "--help"], ["strain", "--help"]):
         with pytest.raises(SystemExit) as e:
             cli.main(argv)
         assert e.value.code == 0
@@ -183,3 +183,38 @@ def test_modes_bad_input(tmp_path, capsys, frictional_packing):
     assert run(capsys, "modes", str(bad), "--force", "--out", str(modes))[0] == 0
     code, _, err = run(capsys, "modes", str(modes))
     assert code == 2 and "not a fricjam packing file" in err
+
+
+def test_moduli_and_strain_commands(tmp_path, capsys, frictional_packing, frictionless_packing):
+    a = frictional_packing.save(tmp_path / "a.h5")
+    b = frictionless_packing.save(tmp_path / "b.h5")
+    code, out, err = run(capsys, "moduli", str(a), str(b), "--json", "--quiet")
+    assert code == 0, err
+    rows = json.loads(out)["moduli"]
+    direct = fricjam.elastic_moduli(frictional_packing)
+    assert rows[0]["K"] == direct.bulk and rows[0]["G/K"] == pytest.approx(direct.ratio)
+    assert rows[1]["network"]["rotations"] is False
+    code, out, _ = run(capsys, "moduli", str(a), "--quiet")
+    assert code == 0 and "K/p^1/3" in out and str(a) in out
+    code, out, err = run(capsys, "strain", str(a), "--eps", "1e-8", "--json", "--quiet")
+    assert code == 0, err
+    row = json.loads(out)
+    assert row["contacts_changed"] == 0 and row["eps"] == 1e-8
+    assert row["K"] == pytest.approx(row["linear_response"]["K"], rel=0.02)
+    code, out, _ = run(capsys, "strain", str(b), "--eps", "1e-8", "--quiet")
+    assert code == 0 and "ratio" in out
+
+
+def test_moduli_reports_floppy_networks(tmp_path, capsys, frictional_packing):
+    pk = frictional_packing
+    f_t = np.where(np.arange(len(pk.f_t)) % 3 != 0, pk.mu * pk.f_n, 0.0)
+    slipping = pk.replace(f_t=f_t, contact_history=np.column_stack([f_t, pk.contact_history[:, 1:]]))
+    path = slipping.save(tmp_path / "slip.h5")
+    code, out, _ = run(capsys, "moduli", str(path), "--mobilized", "slip", "--variant",
+                       "unstressed", "--quiet")
+    assert code == 4 and "FLOPPY" in out and "floppy mode" in out
+    with pytest.raises(SystemExit) as e:
+        cli.main(["strain", str(path), "--eps", "0"])
+    assert e.value.code == 2 and "eps must be a positive" in capsys.readouterr().err
+    code, _, err = run(capsys, "strain", str(path), "--eps", "0.5")
+    assert code == 2 and "eps must be in (0, 1e-2)" in err
