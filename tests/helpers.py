@@ -56,3 +56,10 @@ def triangular_crystal(nx=6, ny=6, spacing=0.99, mu=0.0):
     e = fricjam.Engine(np.array(rows) + 0.1, np.full(nx * ny, 0.5), cell, fricjam.ContactLaw(mu=mu))
     e.evaluate()
     return packing_from_engine(e)
+
+
+def slipping(packing, every=3):
+    """The packing with all but every ``every``-th contact set fully mobilized (f_t = mu f_n):
+    an over-mobilized, sub-isostatic network under free slip."""
+    f_t = np.where(np.arange(len(packing.f_t)) % every != 0, packing.mu * packing.f_n, 0.0)
+    return packing.replace(f_t=f_t, contact_history=np.column_stack([f_t, packing.contact_history[:, 1:]]))

@@ -10,6 +10,8 @@ import pytest
 import fricjam
 from fricjam import cli
 
+from helpers import slipping
+
 
 def run(capsys, *argv):
     code = cli.main(list(argv))
@@ -206,10 +208,7 @@ def test_moduli_and_strain_commands(tmp_path, capsys, frictional_packing, fricti
 
 
 def test_moduli_reports_floppy_networks(tmp_path, capsys, frictional_packing):
-    pk = frictional_packing
-    f_t = np.where(np.arange(len(pk.f_t)) % 3 != 0, pk.mu * pk.f_n, 0.0)
-    slipping = pk.replace(f_t=f_t, contact_history=np.column_stack([f_t, pk.contact_history[:, 1:]]))
-    path = slipping.save(tmp_path / "slip.h5")
+    path = slipping(frictional_packing).save(tmp_path / "slip.h5")
     code, out, _ = run(capsys, "moduli", str(path), "--mobilized", "slip", "--variant",
                        "unstressed", "--quiet")
     assert code == 4 and "FLOPPY" in out and "floppy mode" in out
@@ -217,4 +216,4 @@ def test_moduli_reports_floppy_networks(tmp_path, capsys, frictional_packing):
         cli.main(["strain", str(path), "--eps", "0"])
     assert e.value.code == 2 and "eps must be a positive" in capsys.readouterr().err
     code, _, err = run(capsys, "strain", str(path), "--eps", "0.5")
-    assert code == 2 and "eps must be in (0, 1e-2)" in err
+    assert code == 2 and "(a tenth of the mean overlap), got 0.5" in err

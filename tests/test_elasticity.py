@@ -12,7 +12,7 @@ from fricjam.elasticity import FloppyNetworkError, elastic_moduli
 from fricjam.protocol import Tolerances
 from fricjam.strain import strain_experiment
 
-from helpers import packing_from_engine, triangular_crystal
+from helpers import slipping, triangular_crystal
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +61,7 @@ def test_triangular_crystal_has_the_analytic_moduli():
     assert pk.pressure == pytest.approx(p, rel=1e-12)
     m = elastic_moduli(pk, force=True)
     assert m.bulk == pytest.approx(math.sqrt(3) / 2 * k + p / 2, rel=1e-10)
-    for g in (m.shear_simple, m.shear_pure, m.shear):
+    for g in (m.shear_1, m.shear_2, m.shear):
         assert g == pytest.approx(math.sqrt(3) / 4 * k - 0.75 * p, rel=1e-10)
     assert np.abs(m.displacements).max() < 1e-10 * k  # no non-affine motion
     s = strain_experiment(pk, 1e-8, force=True)
@@ -76,13 +76,16 @@ def test_linear_response_agrees_with_the_strain_experiment(packings, mu, p):
     # distance of stuck contacts from their cap; both are checked
     exp = strain_experiment(pk, 1e-8)
     assert exp.contacts_changed == 0 and exp.would_slide == 0
-    assert exp.force_residual < 1e-9
     scale = max(abs(exp.shear), 0.1 * exp.bulk)  # G of a 64-grain cell can be near zero
+    # frictionless: the response is linear and the matrix exact (agreement ~1e-6, while dropping
+    # the area term would cost p / K ~ 2%); frictional: the default rescale rule makes + and -
+    # follow different branches (up to ~1.3% in K at mu = 1), hence the issue's 2%
+    rel = 1e-4 if mu == 0 else 0.02
     for variant in ("leiden", "full"):
         lr = elastic_moduli(pk, variant)
         assert lr.residual < 1e-10
-        assert lr.bulk == pytest.approx(exp.bulk, rel=0.02)
-        assert abs(lr.shear - exp.shear) < 0.02 * scale
+        assert lr.bulk == pytest.approx(exp.bulk, rel=rel)
+        assert abs(lr.shear - exp.shear) < rel * scale
     if mu > 0:
         # with the linear force-increment rule the experiment is the full Jacobian exactly
         # (the default rule rescales f_t on unloading, a piecewise-linear law)
@@ -92,6 +95,19 @@ def test_linear_response_agrees_with_the_strain_experiment(packings, mu, p):
         assert exact.contacts_changed == 0 and exact.would_slide == 0
         full = elastic_moduli(pk, "full")
         np.testing.assert_allclose(exact.tensor, full.tensor, atol=1e-5 * np.abs(full.tensor).max())
+
+
+@pytest.mark.parametrize("tangential,lever_arm", [("mindlin", "overlap"), ("mindlin/force", "radius"),
+                                                   ("mindlin/force", "proportional")])
+def test_full_response_is_exact_for_other_laws(tangential, lever_arm):
+    """The f_t / 2 delta term of the displacement rule and the lever-rate terms, against DEM."""
+    law = fricjam.ContactLaw(mu=0.5, tangential=tangential, lever_arm=lever_arm)
+    pk = fricjam.prepare(64, None, 1e-3, seed=5, law=law)
+    assert pk.converged
+    exp = strain_experiment(pk, 1e-9, tolerances=Tolerances(force=1e-12, torque=1e-12))
+    assert exp.contacts_changed == 0 and exp.would_slide == 0
+    full = elastic_moduli(pk, "full")
+    np.testing.assert_allclose(exp.tensor, full.tensor, atol=1e-5 * np.abs(full.tensor).max())
 
 
 def test_tensor_symmetries_and_relaxation_lowers_moduli(frictional_packing, frictionless_packing):
@@ -106,8 +122,7 @@ def test_tensor_symmetries_and_relaxation_lowers_moduli(frictional_packing, fric
             np.testing.assert_allclose(c - c.T, expected, atol=1e-12 * scale)
             soft = m.affine_tensor - m.tensor
             np.testing.assert_allclose(soft, soft.T, atol=1e-12 * scale)
-            assert np.linalg.eigvalsh(soft).min() > -1e-12 * scale
-            assert m.bulk <= m.affine_bulk and m.shear <= m.affine_shear
+            assert np.linalg.eigvalsh(soft).min() > -1e-12 * scale  # so K <= K_aff, G <= G_aff
         full = elastic_moduli(pk, "full")
         assert full.stress_asymmetry < 1e-10  # the exact response keeps torque balance
 
@@ -115,16 +130,20 @@ def test_tensor_symmetries_and_relaxation_lowers_moduli(frictional_packing, fric
 def test_floppy_networks_are_reported(frictional_packing):
     with pytest.raises(FloppyNetworkError, match="floppy mode"):
         elastic_moduli(frictional_packing, remove_rattlers=False)
-    pk = frictional_packing
-    f_t = np.where(np.arange(len(pk.f_t)) % 3 != 0, pk.mu * pk.f_n, 0.0)
-    slipping = pk.replace(f_t=f_t, contact_history=np.column_stack([f_t, pk.contact_history[:, 1:]]))
     with pytest.raises(FloppyNetworkError, match=r"at least \d+ floppy mode.*z_iso = 3 \+ n_m = 4\.\d+"):
-        elastic_moduli(slipping, "unstressed", mobilized="slip")
+        elastic_moduli(slipping(frictional_packing), "unstressed", mobilized="slip")
+    with pytest.raises(FloppyNetworkError, match="singular|residual"):  # no check: the solve fails
+        elastic_moduli(slipping(frictional_packing), "unstressed", mobilized="slip", check_floppy=False)
 
 
 def test_bad_elasticity_input(frictional_packing):
-    with pytest.raises(ValueError, match="eps must be in"):
-        strain_experiment(frictional_packing, -1e-7)
+    for eps in (-1e-7, 1e-2):  # the mean overlap here is ~1.3e-2
+        with pytest.raises(ValueError, match=r"eps must be in \(0, 0\.00\d+\] \(a tenth of the mean overlap\)"):
+            strain_experiment(frictional_packing, eps)
+    with pytest.raises(ValueError, match="reads a different spring history"):
+        strain_experiment(frictional_packing, 1e-8, law=replace(frictional_packing.law, tangential="mindlin"))
+    with pytest.raises(ValueError, match="missed the tolerances within 10 steps"):
+        strain_experiment(frictional_packing, 1e-8, max_steps=10)
     with pytest.raises(ValueError, match="mobilized must be one of"):
         strain_experiment(frictional_packing, 1e-7, mobilized="slip")
     with pytest.raises(ValueError, match="variant must be one of"):
@@ -136,4 +155,5 @@ def test_bad_elasticity_input(frictional_packing):
     e = fricjam.Engine(np.zeros((1, 2)) + 1.0, [0.5], box.square(5.0), fricjam.ContactLaw(mu=0.0))
     with pytest.raises(ValueError, match="eps must be a finite 2 x 2"):
         e.strain(np.eye(3))
-    assert packing_from_engine(e).n == 1
+    with pytest.raises(ValueError, match=r"\|eps_ab\| <= 0\.1"):
+        e.strain(0.2 * np.eye(2))

@@ -13,7 +13,7 @@ from fricjam.dynamical import VARIANTS, dynamical_matrix
 from fricjam.modes import mode_shape, vibrational_modes
 from fricjam.network import contact_network, sensitivity
 
-from helpers import control, packing_from_engine
+from helpers import control, packing_from_engine, slipping
 
 
 # -- helpers ----------------------------------------------------------------------------------
@@ -407,9 +407,7 @@ def test_bad_analysis_options_are_named(frictional_packing):
 def test_slip_counting_of_generalized_isostaticity(frictional_packing):
     """Maxwell counting with free slip: 3 N' coordinates, 2 constraints per sticking contact and 1
     per slipping one, so at least N' (3 + n_m - z) zero modes (physics.md 7)."""
-    pk = frictional_packing
-    f_t = np.where(np.arange(len(pk.f_t)) % 3 != 0, pk.mu * pk.f_n, 0.0)
-    pk = pk.replace(f_t=f_t, contact_history=np.column_stack([f_t, pk.contact_history[:, 1:]]))
+    pk = slipping(frictional_packing)
     net = contact_network(pk)
     floppy = net.n_grains * (3 + net.n_m - net.z)
     assert floppy > 10

@@ -1,7 +1,8 @@
 """Command-line interface: ``fricjam pack``, ``info``, ``modes``, ``dos``, ``moduli``, ``strain``.
 
 Exit codes: 0 success; 2 bad input (nothing written); 3 a packing did not converge (it is still
-written, flagged ``converged = False``); 4 ``moduli`` met a network with floppy modes.
+written, flagged ``converged = False``); 4 the result is not defined or not valid (``moduli``: a
+network with floppy modes; ``strain``: contacts changed or slid during the experiment).
 """
 
 import argparse
@@ -288,38 +289,48 @@ def _cmd_moduli(args):
 
 
 def _cmd_strain(args):
-    from .dynamical import check_converged
-    from .elasticity import elastic_moduli
+    from .elasticity import FloppyNetworkError, elastic_moduli
     from .io import load_packing
     from .strain import strain_experiment
 
     pk = load_packing(args.file)
-    check_converged(pk, args.force)
     progress = None if args.quiet else Progress(label="strain ")
     exp = strain_experiment(pk, args.eps, mobilized=args.mobilized, force=args.force,
                             progress=progress)
     if progress is not None:
         progress.done()
+    try:
+        lr = elastic_moduli(pk, args.variant, mobilized="stick", force=args.force)
+    except FloppyNetworkError as e:
+        lr, floppy = None, str(e)
     row = exp.summary()
-    lr = elastic_moduli(pk, "full", force=args.force)
-    row["linear_response"] = {"variant": "full", "K": lr.bulk, "G": lr.shear,
-                              "G1": lr.shear_simple, "G2": lr.shear_pure}
+    row["linear_response"] = {"error": floppy} if lr is None else {
+        "variant": args.variant, "K": lr.bulk, "G": lr.shear, "G1": lr.shear_1, "G2": lr.shear_2}
     row["file"] = str(args.file)
+    valid = exp.contacts_changed == 0 and exp.would_slide == 0 and lr is not None
     if args.json:
         json.dump(row, sys.stdout, indent=2)
         print()
-        return 0
+        return 0 if valid else 4
     print(f"{args.file}: mu={pk.mu} p={pk.pressure:.4g} eps={exp.eps:.3g} ({exp.steps} steps, "
           f"{exp.wall:.1f} s)")
-    for name, dem, mat in (("K", exp.bulk, lr.bulk), ("G", exp.shear, lr.shear),
-                           ("G1", exp.shear_simple, lr.shear_simple),
-                           ("G2", exp.shear_pure, lr.shear_pure)):
-        print(f"  {name:<3} strain {dem:12.6g}   linear response {mat:12.6g}   "
-              f"ratio {dem / mat:9.6f}")
+    for name, dem, mat in (("K", exp.bulk, "K"), ("G", exp.shear, "G"),
+                           ("G1", exp.shear_1, "G1"), ("G2", exp.shear_2, "G2")):
+        if lr is None:
+            print(f"  {name:<3} strain {dem:12.6g}")
+        else:
+            m = row["linear_response"][mat]
+            print(f"  {name:<3} strain {dem:12.6g}   linear response ({args.variant}) {m:12.6g}   "
+                  f"ratio {dem / m:9.6f}")
+    if lr is None:
+        print(f"  linear response: {floppy}")
     print(f"  contacts changed {exp.contacts_changed}, past the cap {exp.would_slide}, held "
           f"{exp.held}, +/- asymmetry {exp.nonlinearity.max():.1e}, force residual "
           f"{exp.force_residual:.1e}")
-    return 0
+    if not valid:
+        print("  NOT a linear measurement (contacts changed or slid, or no linear response): "
+              "try a smaller --eps", file=sys.stderr)
+    return 0 if valid else 4
 
 
 def _add_analysis_options(parser, modes=True):
@@ -422,6 +433,9 @@ def build_parser():
                     help="strain amplitude (default 1e-3 (1.4 p)^(2/3))")
     st.add_argument("--mobilized", choices=("stick", "slide"), default="stick",
                     help="hold fully mobilized contacts elastically (default) or let them slide")
+    st.add_argument("--variant", choices=("leiden", "full", "unstressed"), default="full",
+                    help="matrix variant of the linear response printed beside (default full, "
+                    "the exact linearization)")
     st.add_argument("--force", action="store_true", help="run on a packing that did not converge")
     st.add_argument("--quiet", action="store_true", help="no progress display")
     st.add_argument("--json", action="store_true", help="print JSON on stdout")

@@ -41,6 +41,9 @@ class DensityOfStates:
     n_packings : int
     meta : dict
         Common analysis options, and the mu and pressures of the pooled packings.
+    realizations : tuple of (ndarray, int, float)
+        Per packing: its frequencies (ascending, same scaling), its N_dof and the top of its
+        exact range (inf if complete); what a bootstrap over packings resamples.
     """
 
     omega: np.ndarray
@@ -49,6 +52,7 @@ class DensityOfStates:
     scaled: bool
     n_packings: int
     meta: dict = field(default_factory=dict)
+    realizations: tuple = field(default=(), repr=False)
 
     @property
     def complete(self):
@@ -125,15 +129,16 @@ def density_of_states(modes, scale=True):
     if len(options) > 1:
         raise ValueError(f"cannot pool spectra with different options {sorted(options)} "
                          f"({', '.join(_OPTIONS)}, f_tol, mobilized_tol)")
-    omegas, n_modes, top = [], 0, math.inf
+    parts = []
     for m in modes:
         factor = m.meta["pressure"] ** (1 / 6) if scale else 1.0
-        omega = m.vibrational() / factor
-        omegas.append(omega)
-        n_modes += m.n_dof - N_TRANSLATIONS
-        if not m.complete:
-            top = min(top, float(m.frequencies[-1]) / factor)
+        top = math.inf if m.complete else float(m.frequencies[-1]) / factor
+        parts.append((np.sort(m.vibrational() / factor), m.n_dof - N_TRANSLATIONS, top))
+    omegas = [p[0] for p in parts]
+    n_modes = sum(p[1] for p in parts)
+    top = min(p[2] for p in parts)
     meta = {k: modes[0].meta.get(k) for k in _OPTIONS}
     meta["pressure"] = [m.meta["pressure"] for m in modes]
     return DensityOfStates(omega=np.sort(np.concatenate(omegas)), n_modes=n_modes,
-                           omega_max=top, scaled=scale, n_packings=len(modes), meta=meta)
+                           omega_max=top, scaled=scale, n_packings=len(modes), meta=meta,
+                           realizations=tuple(parts))

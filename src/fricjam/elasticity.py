@@ -19,14 +19,15 @@ The stress ``sigma = (1/A) sum_c F_c (x) r_c`` (compression positive; F_c the fo
 shear ``gamma = 2 eps_xy``.  The moduli (2D):
 
 * bulk ``K = -(1/2) dp / d(eps_xx = eps_yy) = (C_11 + C_22 + C_12 + C_21) / 4``;
-* shear ``G_1 = C_33`` (simple shear), ``G_2 = (C_11 - C_12 - C_21 + C_22) / 4`` (pure shear
-  along the axes), and ``G = (G_1 + G_2) / 2``, which averages the finite-N anisotropy.
+* shear ``G_1 = C_33`` (pure shear at 45 degrees, eps_xy), ``G_2 = (C_11 - C_12 - C_21 + C_22)
+  / 4`` (pure shear along the axes), and ``G = (G_1 + G_2) / 2``, which averages the finite-N
+  anisotropy.
 
 ``C`` is the derivative of the Cauchy stress (the Birch coefficients of a pre-stressed solid):
 for the symmetric variants its lack of major symmetry is exactly the pre-stress,
-``C_12 - C_21 = S_yy - S_xx`` and ``C_13 - C_31 = C_23 - C_32 = S_xy`` (S = -sigma), and the
-relaxation ``C_affine - C`` is symmetric positive semidefinite, so no modulus rises above its
-affine value.  At low pressure ``G`` of a small packing can be negative: fixed-cell packings can be
+``C_12 - C_21 = S_yy - S_xx`` and ``C_13 - C_31 = C_23 - C_32 = S_xy`` (S = -sigma), and (for a
+symmetric K) the relaxation ``C_affine - C`` is symmetric positive semidefinite, so no modulus
+rises above its affine value.  At low pressure ``G`` of a small packing can be negative: fixed-cell packings can be
 unstable to shear of the cell (Dagois-Bohy et al., PRL 109, 095703, 2012).
 
 The affine (Born) values are the same expressions with ``dq = 0``.  Matrix options
@@ -52,6 +53,10 @@ STRAINS = np.array([[[1.0, 0.0], [0.0, 0.0]],
                     [[0.0, 0.5], [0.5, 0.0]]])
 
 
+#: largest acceptable relative residual of the non-affine solve
+RESIDUAL_MAX = 1e-6
+
+
 class FloppyNetworkError(ValueError):
     """The network has zero or unstable modes besides the translations: no moduli."""
 
@@ -65,7 +70,7 @@ class Moduli:
     tensor, affine_tensor : ndarray, shape (3, 3)
         Relaxed and affine elastic tensors C = -d sigma / d eps in Voigt form (xx, yy, xy;
         engineering shear) [E_eff].
-    bulk, shear, shear_simple, shear_pure : float
+    bulk, shear, shear_1, shear_2 : float
         K, G = (G_1 + G_2) / 2, G_1 (xy) and G_2 (xx - yy) of the relaxed tensor [E_eff].
     affine_bulk, affine_shear : float
         The same from the affine tensor.
@@ -85,8 +90,8 @@ class Moduli:
     affine_tensor: np.ndarray
     bulk: float
     shear: float
-    shear_simple: float
-    shear_pure: float
+    shear_1: float
+    shear_2: float
     affine_bulk: float
     affine_shear: float
     pressure: float
@@ -113,7 +118,7 @@ class Moduli:
     def summary(self):
         return _jsonable({
             **self.meta, "pressure": self.pressure, "K": self.bulk, "G": self.shear,
-            "G1": self.shear_simple, "G2": self.shear_pure, "K_affine": self.affine_bulk,
+            "G1": self.shear_1, "G2": self.shear_2, "K_affine": self.affine_bulk,
             "G_affine": self.affine_shear, "K/p^(1/3)": self.bulk_scaled,
             "G/p^(1/3)": self.shear_scaled, "G/K": self.ratio, "residual": self.residual,
             "stress_asymmetry": self.stress_asymmetry, "tensor": self.tensor.tolist(),
@@ -192,8 +197,8 @@ def elastic_moduli(packing, variant="leiden", friction="packing", mobilized="sti
     meta = {"n": packing.n, "mu": packing.mu, "pressure_target": packing.pressure_target,
             "seed": packing.seed, "variant": variant, "friction": friction, "mobilized": mobilized,
             "tangential": packing.law.tangential, "network": net.summary()}
-    return Moduli(tensor=tensor, affine_tensor=affine, bulk=k, shear=g, shear_simple=g1,
-                  shear_pure=g2, affine_bulk=k_aff, affine_shear=g_aff, pressure=packing.pressure,
+    return Moduli(tensor=tensor, affine_tensor=affine, bulk=k, shear=g, shear_1=g1,
+                  shear_2=g2, affine_bulk=k_aff, affine_shear=g_aff, pressure=packing.pressure,
                   residual=residual, stress_asymmetry=asym, displacements=dq, meta=_jsonable(meta))
 
 
@@ -214,6 +219,12 @@ def _relax(stiffness, load, scale):
     free = np.arange(2, n)
     k_free = stiffness[free][:, free].tocsc()
     dq = np.zeros_like(load)
-    dq[free] = spla.splu(k_free).solve(load[free])
+    try:
+        dq[free] = spla.splu(k_free).solve(load[free])
+    except RuntimeError as e:  # exactly singular: floppy
+        raise FloppyNetworkError(f"the pinned stiffness matrix is singular ({e}): floppy network") from None
     residual = float(np.linalg.norm(stiffness @ dq - load) / scale)
+    if not residual < RESIDUAL_MAX:
+        raise FloppyNetworkError(f"the non-affine solve has residual {residual:.1e} (> "
+                                 f"{RESIDUAL_MAX:g}): the network is (nearly) floppy")
     return dq, residual

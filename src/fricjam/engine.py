@@ -175,11 +175,16 @@ class Engine:
         Parameters
         ----------
         eps : array_like, shape (2, 2)
-            Displacement gradient (symmetric for a pure strain) [dimensionless].
+            Displacement gradient [dimensionless], |eps_ab| <= 0.1 (one affine step must not
+            bring unlisted pairs into contact).  Symmetric for a pure strain; an antisymmetric
+            part rotates the pairs but not the grains, which loads the tangential springs.
         """
         eps = np.asarray(eps, dtype=np.float64)
         if eps.shape != (2, 2) or not np.all(np.isfinite(eps)):
             raise ValueError(f"eps must be a finite 2 x 2 matrix, got {eps!r}")
+        if np.abs(eps).max() > 0.1:
+            raise ValueError(f"eps must have |eps_ab| <= 0.1 for one affine step, got {eps.tolist()}; "
+                             "apply a larger strain in steps")
         a = np.eye(2) + eps
         self.pos[:] = self.pos @ a.T
         self.cell = _box.strained(self.cell, eps)

@@ -18,7 +18,8 @@ from .contact import H_A, H_FT, H_XI, hertz, hertz_energy, lever_arms, tangentia
 (R_DELTA, R_FN, R_FT, R_KN, R_KT, R_NX, R_NY, R_R, R_LI, R_LJ, R_LAM_I, R_LAM_J,
  R_SLIDE) = range(13)
 N_RECORD = 13
-#: the ``affine`` argument of :func:`contact_forces` when the cell does not deform
+#: the ``affine`` argument of :func:`contact_forces` when the cell does not deform (read-only by
+#: convention: a read-only flag would make numba compile a second specialization)
 NO_STRAIN = np.zeros((2, 2))
 
 

@@ -210,17 +210,20 @@ def spectrum_edge(dm, zero_tol=ZERO_TOL, k=8):
     Returns
     -------
     n_zero, n_negative : int
-        Eigenvalues with |lambda| <= zero_tol ||D||_inf, and below -zero_tol ||D||_inf.
+        Eigenvalues with |lambda| <= zero_tol ||D||_inf, and unstable ones (real part below
+        -zero_tol ||D||_inf, or an imaginary part above it).
     bound : bool
         True if every computed eigenvalue was zero or negative: the counts are lower bounds.
     """
     d = dm.matrix()
     if dm.n_dof <= max(4 * k, 64):
-        lam = _dense(d, dm.symmetric, False)[0]
+        lam, imag, _ = _dense(d, dm.symmetric, False)
     else:
-        lam = _sparse(d, dm.symmetric, k, False)[0]
+        lam, imag, _ = _sparse(d, dm.symmetric, k, False)
     tol = zero_tol * float(abs(d).sum(axis=1).max())
-    zero, negative = int(np.count_nonzero(np.abs(lam) <= tol)), int(np.count_nonzero(lam < -tol))
+    zero = int(np.count_nonzero((np.abs(lam) <= tol) & (np.abs(imag) <= tol)))
+    # unstable: Re lambda < 0, or a complex pair (an oscillatory instability)
+    negative = int(np.count_nonzero((lam < -tol) | (np.abs(imag) > tol)))
     return zero, negative, zero + negative == len(lam)
 
 

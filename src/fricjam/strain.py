@@ -11,13 +11,21 @@ Fully mobilized contacts slide under an arbitrarily small strain in one directio
 response is not linear.  ``mobilized="stick"`` (default, the counterpart of the matrix's default)
 lifts the Coulomb cap for the experiment, which holds them elastically, and then checks that no
 other contact went past its cap (``would_slide``); ``mobilized="slide"`` keeps the packing's
-law and reports the contacts at the cap after relaxation.  Contacts that open or close are
-counted (``contacts_changed``); both counts should be zero for a valid linear measurement, and
-``nonlinearity`` (the relative difference between the ``+`` and ``-`` responses) should be small.
+law and reports the contacts that newly reach the cap.  Force-bearing contacts between
+non-rattlers that open or close are counted (``contacts_changed``).  Both counts should be zero
+for a linear measurement.  ``nonlinearity`` (the relative difference between the ``+`` and ``-``
+responses) is ~1e-6 for the force-increment rule ``mindlin/force``; the default
+``mindlin_rescale/force`` rescales f_t when a contact unloads, so its + and - responses follow
+different branches (at mu = 1 they differ by ~10%, and their average by ~1% from the loading-
+branch ``"full"`` linear response).
 
-The default step ``eps = 1e-3 (1.4 p)^(2/3)`` is a thousandth of the typical overlap.  The
-relaxation tolerances default to 1e-9 (force per <f_n>, torque per <f_n><R>): the stress change
-is ~1e-3 eps/delta of the stress, and soft modes amplify the residual force into stress error.
+The stress reference is the unstrained packing relaxed to the same tolerances.
+
+The default step ``eps = 1e-3 (1.4 p)^(2/3)`` is a thousandth of the typical overlap (near-
+contacts with gaps below eps <D> close under it: then pass a smaller eps).  The relaxation
+tolerances default to 1e-9 (force per <f_n>, torque per <f_n><R>): the contact-force change of a
+step is ~1.5 eps / delta of the force, so a residual r gives a relative stress error
+~r delta / eps, amplified by soft modes.
 """
 
 import math
@@ -28,7 +36,7 @@ import numpy as np
 
 from .dynamical import check_converged
 from .elasticity import STRAINS, moduli_from_tensor
-from .network import MOBILIZED_TOL, force_bearing
+from .network import MOBILIZED_TOL, contact_network, force_bearing
 from .packing import _jsonable
 
 #: treatments of fully mobilized contacts in the experiment
@@ -47,7 +55,7 @@ class StrainResponse:
         Strain amplitude.
     tensor : ndarray, shape (3, 3)
         Measured -d sigma / d eps, Voigt (xx, yy, xy; engineering shear) [E_eff].
-    bulk, shear, shear_simple, shear_pure : float
+    bulk, shear, shear_1, shear_2 : float
         K, G, G_1, G_2 from the tensor.
     pressure : float
         Pressure of the unstrained packing.
@@ -71,8 +79,8 @@ class StrainResponse:
     tensor: np.ndarray
     bulk: float
     shear: float
-    shear_simple: float
-    shear_pure: float
+    shear_1: float
+    shear_2: float
     pressure: float
     nonlinearity: np.ndarray
     contacts_changed: int
@@ -90,7 +98,7 @@ class StrainResponse:
     def summary(self):
         return _jsonable({
             **self.meta, "eps": self.eps, "pressure": self.pressure, "K": self.bulk,
-            "G": self.shear, "G1": self.shear_simple, "G2": self.shear_pure, "G/K": self.ratio,
+            "G": self.shear, "G1": self.shear_1, "G2": self.shear_2, "G/K": self.ratio,
             "tensor": self.tensor.tolist(), "nonlinearity": self.nonlinearity.tolist(),
             "contacts_changed": self.contacts_changed, "would_slide": self.would_slide,
             "held": self.held, "force_residual": self.force_residual, "steps": self.steps,
@@ -111,14 +119,16 @@ def strain_experiment(packing, eps=None, *, mobilized="stick", tolerances=None, 
     ----------
     packing : Packing
     eps : float, optional
-        Strain amplitude, 0 < eps < 1e-2 (default :func:`default_eps`).
+        Strain amplitude, 0 < eps <= 0.1 <delta> (a tenth of the mean overlap; default
+        :func:`default_eps`).
     mobilized : {"stick", "slide"}
         Treatment of fully mobilized contacts (module docstring).
     tolerances : fricjam.protocol.Tolerances, optional
         Force and torque tolerances of the relaxations (default 1e-9 each).
     law : ContactLaw, optional
-        Contact law of the experiment (default the packing's); e.g. another tangential rule
-        reading the same stored spring forces.
+        Contact law of the experiment (default the packing's), e.g. another force-history rule
+        reading the same stored spring forces; the kind of history (force or displacement) must
+        be the packing's.
     max_steps : int
         Step budget of each relaxation.
     mobilized_tol : float
@@ -126,55 +136,80 @@ def strain_experiment(packing, eps=None, *, mobilized="stick", tolerances=None, 
     force : bool
         Run on a packing that is not converged.
     progress : callable, optional
-        Progress callback of :func:`fricjam.prepare` (stage "strain").
+        Progress callback of :func:`fricjam.prepare`.
 
     Returns
     -------
     StrainResponse
+
+    Raises
+    ------
+    ValueError
+        For bad input, or if a relaxation misses the tolerances (budget exhausted, or the
+        strained packing unjammed).
     """
-    from .protocol import Protocol, Tolerances, _meets, _Run, residuals
+    from .protocol import Protocol, Tolerances, _Budget, _meets, _Run, residuals
 
     if mobilized not in EXPERIMENT_MOBILIZED:
         raise ValueError(f"mobilized must be one of {list(EXPERIMENT_MOBILIZED)}, got {mobilized!r}")
     check_converged(packing, force)
     eps = default_eps(packing.pressure) if eps is None else float(eps)
-    if not (0 < eps < 1e-2):
-        raise ValueError(f"eps must be in (0, 1e-2), got {eps!r}")
+    limit = 0.1 * float(np.mean(packing.overlap))
+    if not (0 < eps <= limit):
+        raise ValueError(f"eps must be in (0, {limit:.3g}] (a tenth of the mean overlap), got {eps!r}")
     if not (isinstance(max_steps, int) and max_steps > 0):
         raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
     tol = tolerances or Tolerances(force=1e-9, torque=1e-9)
     law = law or packing.law
-    mob = packing.replace(law=law).mobilization >= 1 - mobilized_tol if law.frictional else \
-        np.zeros(len(packing.f_n), dtype=bool)
+    if (law.tangential == "mindlin") != (packing.law.tangential == "mindlin"):
+        raise ValueError(f"law.tangential={law.tangential!r} reads a different spring history than "
+                         f"the packing's {packing.law.tangential!r} (displacement vs force)")
+    net = contact_network(packing.replace(law=law), mobilized_tol=mobilized_tol)
+    mob = packing.contact_pairs[net.mobilized]
     run_law = replace(law, mu=math.inf) if mobilized == "stick" and law.frictional else law
     base = packing.replace(law=run_law)
     protocol = Protocol(**packing.protocol.get("protocol", {}))
-    keys0 = _bearing_keys(packing.n, packing.contact_pairs, packing.f_n)
     t0 = time.perf_counter()
-    stresses, changed, slide, worst, steps = {}, 0, 0, 0.0, 0
+
+    def relaxed(strain, what):
+        engine = base.to_engine()
+        if strain is not None:
+            engine.strain(strain)
+        run = _Run(engine, run_law, protocol, tol, progress)
+        run.limit = engine.steps + max_steps
+        try:
+            res = run.relax(packing.pressure, lambda r: _meets(r, tol, pressure=False))
+        except _Budget:
+            res = None
+        if res is None or not _meets(res, tol, pressure=False):
+            raise ValueError(f"the relaxation {what} missed the tolerances within {max_steps} "
+                             f"steps{'' if res is None else ' (the packing unjammed)'}; use a "
+                             "smaller eps or a larger max_steps")
+        c = engine.contacts()
+        return engine, c, residuals(engine, packing.pressure, run_law.frictional, c)
+
+    # the reference: the unstrained packing relaxed to the same tolerances
+    engine, c, res = relaxed(None, "of the unstrained packing")
+    sigma0, steps, worst = engine.stress(c), engine.steps, res["force_residual"]
+    keys0 = _network_keys(packing.n, c, net.rattler)
+    at_cap0 = _at_cap(c, law)
+    stresses, changed, slide = {}, 0, 0
     for k, name in enumerate(STRAIN_NAMES):
         for sign in (1, -1):
-            engine = base.to_engine()
-            engine.strain(sign * eps * STRAINS[k])
-            run = _Run(engine, run_law, protocol, tol, progress)
-            run.limit = engine.steps + max_steps
-            res = run.relax(packing.pressure, lambda r: _meets(r, tol, pressure=False))
-            c = engine.contacts()
+            engine, c, res = relaxed(sign * eps * STRAINS[k], f"after {'+' if sign > 0 else '-'}eps {name}")
             stresses[name, sign] = engine.stress(c)
-            changed += len(keys0 ^ _bearing_keys(packing.n, c["pairs"], c["f_n"]))
+            changed += len(keys0 ^ _network_keys(packing.n, c, net.rattler))
             if not law.frictional:
                 over = np.zeros(len(c["f_n"]), dtype=bool)
             elif mobilized == "stick":  # past the cap, not counting the held mobilized contacts
-                over = (np.abs(c["f_t"]) > law.mu * c["f_n"]) & \
-                    ~_in(c["pairs"], packing.contact_pairs[mob], packing.n)
-            else:  # at the cap after relaxation
-                over = np.abs(c["f_t"]) >= (1 - 1e-12) * law.mu * c["f_n"]
+                over = (np.abs(c["f_t"]) > law.mu * c["f_n"]) & ~_in(c["pairs"], mob, packing.n)
+            else:  # newly at the cap
+                over = _in(c["pairs"], _at_cap(c, law), packing.n) & ~_in(c["pairs"], at_cap0, packing.n)
             slide = max(slide, int(over.sum()))
-            worst = max(worst, residuals(engine, packing.pressure, run_law.frictional, c)["force_residual"])
+            worst = max(worst, res["force_residual"])
             steps += engine.steps
     tensor = np.zeros((3, 3))
     nonlinear = np.zeros(3)
-    sigma0 = packing.stress
     for k, name in enumerate(STRAIN_NAMES):
         plus, minus = stresses[name, 1] - sigma0, stresses[name, -1] - sigma0
         d = (plus - minus) / (2 * eps)
@@ -185,16 +220,24 @@ def strain_experiment(packing, eps=None, *, mobilized="stick", tolerances=None, 
             "seed": packing.seed, "mobilized": mobilized, "tangential": law.tangential,
             "tolerances": {"force": tol.force, "torque": tol.torque}}
     return StrainResponse(
-        eps=eps, tensor=tensor, bulk=bulk, shear=shear, shear_simple=g1, shear_pure=g2,
+        eps=eps, tensor=tensor, bulk=bulk, shear=shear, shear_1=g1, shear_2=g2,
         pressure=packing.pressure, nonlinearity=nonlinear, contacts_changed=changed,
-        would_slide=slide, held=int(mob.sum()) if mobilized == "stick" else 0,
+        would_slide=slide, held=len(mob) if mobilized == "stick" else 0,
         force_residual=float(worst), steps=int(steps), wall=time.perf_counter() - t0,
         meta=_jsonable(meta))
 
 
-def _bearing_keys(n, pairs, f_n):
-    keep = force_bearing(f_n)
-    return set((pairs[keep, 0] * n + pairs[keep, 1]).tolist())
+def _at_cap(c, law):
+    """Pairs (C', 2) of the contacts of table ``c`` at their Coulomb cap."""
+    if not law.frictional or math.isinf(law.mu):
+        return np.zeros((0, 2), dtype=np.int64)
+    return c["pairs"][np.abs(c["f_t"]) >= (1 - 1e-12) * law.mu * c["f_n"]]
+
+
+def _network_keys(n, c, rattler):
+    """Force-bearing contacts between non-rattlers of a contact table, as keys i N + j."""
+    keep = force_bearing(c["f_n"]) & ~(rattler[c["pairs"][:, 0]] | rattler[c["pairs"][:, 1]])
+    return set((c["pairs"][keep, 0] * n + c["pairs"][keep, 1]).tolist())
 
 
 def _in(pairs, subset, n):
