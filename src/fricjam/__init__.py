@@ -22,17 +22,20 @@ from .engine import Engine  # noqa: E402
 from .dos import DensityOfStates, density_of_states  # noqa: E402
 from .dynamical import DynamicalMatrix, dynamical_matrix  # noqa: E402
 from .elasticity import FloppyNetworkError, Moduli, elastic_moduli  # noqa: E402
+from .fits import PowerLaw, fit_offset_power_law, fit_power_law  # noqa: E402
 from .io import load_modes, load_packing, save_modes, save_packing  # noqa: E402
 from .modes import Modes, vibrational_modes  # noqa: E402
 from .network import Network, contact_network  # noqa: E402
+from .omega_star import OmegaStar, Spectrum, omega_star, window_scan  # noqa: E402
 from .packing import Convergence, Packing  # noqa: E402
 from .protocol import Protocol, Tolerances, prepare  # noqa: E402
 from .strain import StrainResponse, strain_experiment  # noqa: E402
 
 __all__ = ["ContactLaw", "Convergence", "DensityOfStates", "DynamicalMatrix", "Engine",
-           "FloppyNetworkError", "Modes", "Moduli", "Network", "Packing", "Protocol",
-           "StrainResponse", "Tolerances", "contact_network", "density_of_states",
-           "dynamical_matrix", "elastic_moduli", "load_modes", "load_packing", "prepare",
-           "save_modes", "save_packing", "strain_experiment", "vibrational_modes", "__version__"]
+           "FloppyNetworkError", "Modes", "Moduli", "Network", "OmegaStar", "Packing", "PowerLaw",
+           "Protocol", "Spectrum", "StrainResponse", "Tolerances", "contact_network",
+           "density_of_states", "dynamical_matrix", "elastic_moduli", "fit_offset_power_law",
+           "fit_power_law", "load_modes", "load_packing", "omega_star", "prepare", "save_modes",
+           "save_packing", "strain_experiment", "vibrational_modes", "window_scan", "__version__"]
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())

@@ -1,4 +1,5 @@
-"""Command-line interface: ``fricjam pack``, ``info``, ``modes``, ``dos``, ``moduli``, ``strain``.
+"""Command-line interface: ``fricjam pack``, ``info``, ``modes``, ``dos``, ``moduli``, ``strain``,
+``omega-star``.
 
 Exit codes: 0 success; 2 bad input (nothing written); 3 a packing did not converge (it is still
 written, flagged ``converged = False``); 4 the result is not defined or not valid (``moduli``: a
@@ -222,13 +223,8 @@ def _cmd_dos(args):
     inputs = _load_inputs(args.files, args)
     if args.plot:
         check_output_dir(args.plot)
-    groups = {}
-    for m in _compute_modes(inputs, args):
-        key = (str(m.meta["mu"]), m.meta["pressure_target"], m.meta["variant"],
-               m.meta["friction"], m.meta["mobilized"])
-        groups.setdefault(key, []).append(m)
-    states = [density_of_states(g, scale=not args.unscaled) for g in groups.values()]
-    labels = [f"mu={k[0]}, p={k[1]:g}" + (f", {k[3]}" if k[3] != "packing" else "") for k in groups]
+    labels, groups = _group_modes(_compute_modes(inputs, args))
+    states = [density_of_states(g, scale=not args.unscaled) for g in groups]
     rows = []
     for state, label in zip(states, labels):
         edges, density = state.histogram(bin_width=args.bin_width)
@@ -331,6 +327,69 @@ def _cmd_strain(args):
         print("  NOT a linear measurement (contacts changed or slid, or no linear response): "
               "try a smaller --eps", file=sys.stderr)
     return 0 if valid else 4
+
+
+def _group_modes(modes):
+    """Modes grouped into states by (mu, p target, analysis options), in first-seen order."""
+    groups = {}
+    for m in modes:
+        key = (str(m.meta["mu"]), m.meta["pressure_target"], m.meta["variant"],
+               m.meta["friction"], m.meta["mobilized"])
+        groups.setdefault(key, []).append(m)
+    labels = [f"mu={k[0]}, p={k[1]:g}" + (f", {k[3]}" if k[3] != "packing" else "") for k in groups]
+    return labels, list(groups.values())
+
+
+def _cmd_omega_star(args):
+    from .dos import density_of_states
+    from .io import check_output_dir
+    from .omega_star import Spectrum, omega_star, window_scan
+    from .plotting import plot_collapse, plot_window_scan, save_figure
+
+    args.accept_modes = True
+    inputs = _load_inputs(args.files, args)
+    for path in (args.plot, args.scan_plot):
+        if path:
+            check_output_dir(path)
+    labels, groups = _group_modes(_compute_modes(inputs, args))
+    if len(groups) < 2:
+        raise ValueError(f"omega-star needs at least two states (groups of files by mu and p), "
+                         f"got {len(groups)}")
+    states = [Spectrum.from_dos(density_of_states(g), label) for g, label in zip(groups, labels)]
+    scale = args.scale if args.scale in ("crossover", "half-plateau") else _positive(float, "scale")(args.scale)
+    res = omega_star(states, window=tuple(args.window), reference=args.reference, scale=scale,
+                     offset=args.offset, n_bootstrap=args.bootstrap, seed=args.seed)
+    out = res.summary()
+    for row, g in zip(out["states"], groups):
+        row.update({"mu": g[0].meta["mu"], "pressure_target": g[0].meta["pressure_target"],
+                    "n_packings": len(g), "z": float(np.mean([m.meta["network"]["z"] for m in g])),
+                    "delta_z": float(np.mean([m.meta["network"]["delta_z"] for m in g]))})
+    if args.plot:
+        save_figure(plot_collapse(res, states), args.plot)
+    if args.scan_plot:
+        overlaps, scan = window_scan(states, reference=res.reference, scale=scale, offset=args.offset)
+        save_figure(plot_window_scan(overlaps, scan, labels), args.scan_plot)
+        out["window_scan"] = {"overlaps": overlaps.tolist(),
+                              "omega_star": [[None if not np.isfinite(v) else float(v) for v in r]
+                                             for r in scan]}
+    if args.json:
+        json.dump(out, sys.stdout, indent=2)
+        print()
+        return 0
+    print(f"window {res.window[0]:g} < omega/omega* < {res.window[1]:g}, scale '{res.scale}', "
+          f"{res.n_bootstrap} bootstrap resamples")
+    print(f"{'state':<28} {'packings':>8} {'dz':>7} {'omega*':>10} {'error':>9} {'bootstrap':>9} "
+          f"{'window':>9} {'crossover':>10} {'half-plat':>10}")
+    for r in out["states"]:
+        def f(v, w=9):
+            return f"{'-':>{w}}" if v is None else f"{v:{w}.4g}"
+        print(f"{r['label'] + (' (ref)' if r['reference'] else ''):<28} {r['n_packings']:>8} "
+              f"{r['delta_z']:7.4f} {f(r['omega_star'], 10)} {f(r['error'])} {f(r['bootstrap'])} "
+              f"{f(r['systematic'])} {f(r['crossover'], 10)} {f(r['half_plateau'], 10)}")
+    for path in (args.plot, args.scan_plot):
+        if path:
+            print(f"wrote {path}")
+    return 0
 
 
 def _add_analysis_options(parser, modes=True):
@@ -440,6 +499,27 @@ def build_parser():
     st.add_argument("--quiet", action="store_true", help="no progress display")
     st.add_argument("--json", action="store_true", help="print JSON on stdout")
     st.set_defaults(func=_cmd_strain)
+
+    om = sub.add_parser("omega-star", help="crossover frequency from the integrated-DOS collapse",
+                        description="omega* per state (files grouped by mu and p target) by "
+                        "collapsing the integrated DOS (frequencies / p^(1/6)), with bootstrap "
+                        "and window errors and the alternative definitions.")
+    om.add_argument("files", nargs="+", help="modes files (fricjam modes --out) or packing files")
+    om.add_argument("--window", type=_positive(float, "window"), nargs=2, default=[1.0, 3.0],
+                    metavar=("X1", "X2"), help="overlap window in omega/omega* (default 1 3)")
+    om.add_argument("--reference", type=int, default=None,
+                    help="index of the reference state (default: the best-resolved one)")
+    om.add_argument("--scale", default="crossover",
+                    help="absolute scale: crossover (default), half-plateau, or a number (omega* "
+                    "of the reference)")
+    om.add_argument("--offset", action="store_true", help="fit a free vertical offset per state")
+    om.add_argument("--bootstrap", type=int, default=200, help="bootstrap resamples (default 200)")
+    om.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
+    om.add_argument("--plot", default=None, help="write the collapse figure (Fig. 2b style)")
+    om.add_argument("--scan-plot", default=None,
+                    help="write omega* against the window's upper edge (Fig. 2a style)")
+    _add_analysis_options(om)
+    om.set_defaults(func=_cmd_omega_star)
     return p
 
 

@@ -188,7 +188,7 @@ def crossover_fit(spectrum, weights=None, max_idos=CROSSOVER_MAX):
         r = misfit(ln_w)
         return float(wt @ (r * r))
 
-    trial = np.linspace(lw[0] - 2.0, lw[-1] + 2.0, 161)
+    trial = np.linspace(lw[0] - 2.0, lw[-1] + 2.0, 41)
     best = trial[int(np.argmin([error(a) for a in trial]))]
     step = trial[1] - trial[0]
     ln_w = float(minimize_scalar(error, bounds=(best - step, best + step), method="bounded",
@@ -239,35 +239,36 @@ def _collapse(ln_table_k, grid_k, target, u, guess, offset):
     return a, b
 
 
-def _fit_all(spectra, weights, reference, window, scale, offset):
-    """One collapse of all states: (omega* (S,), offsets (S,), crossover omega* (S,), plateaus)."""
+def _fit_all(spectra, weights, reference, window, scale, offset, guesses):
+    """One collapse of all states: omega* (S,) and offsets (S,).
+
+    ``guesses`` are initial estimates of ln omega* (the crossover fits of the full data); only the
+    reference is refitted here, for the absolute scale.
+    """
     s = len(spectra)
     tables = [_log_table(sp, None if weights is None else weights[k]) for k, sp in enumerate(spectra)]
-    cross = [crossover_fit(sp, None if weights is None else weights[k]) for k, sp in enumerate(spectra)]
     ref = spectra[reference]
     w_ref = None if weights is None else weights[reference]
     if scale == "crossover":
-        a_ref = math.log(cross[reference][0])
+        a_ref = math.log(crossover_fit(ref, w_ref)[0])
     elif scale == "half-plateau":
-        a_ref = math.log(half_plateau(ref, cross[reference][1], w_ref))
+        a_ref = math.log(half_plateau(ref, crossover_fit(ref, w_ref)[1], w_ref))
     else:
         a_ref = math.log(float(scale))
     u = np.linspace(math.log(window[0]), math.log(window[1]), _POINTS)
     target = np.interp(u + a_ref, ref.ln_grid, tables[reference]) - a_ref
-    a = np.empty(s)
+    a = np.full(s, a_ref)
     b = np.zeros(s)
     for k in range(s):
-        if k == reference:
-            a[k] = a_ref
-            continue
-        guess = math.log(cross[k][0]) + a_ref - math.log(cross[reference][0])
-        a[k], b[k] = _collapse(tables[k], spectra[k].ln_grid, target, u, guess, offset)
-    return np.exp(a), b, np.array([c[0] for c in cross]), np.array([c[1] for c in cross])
+        if k != reference:
+            guess = guesses[k] + a_ref - guesses[reference]
+            a[k], b[k] = _collapse(tables[k], spectra[k].ln_grid, target, u, guess, offset)
+    return np.exp(a), b
 
 
-def _fit_checked(spectra, reference, window, scale, offset):
+def _fit_checked(spectra, reference, window, scale, offset, guesses):
     """omega* of all states for one window and reference, with the windows checked."""
-    w_star = _fit_all(spectra, None, reference, window, scale, offset)[0]
+    w_star = _fit_all(spectra, None, reference, window, scale, offset, guesses)[0]
     _check_windows(spectra, w_star, window)
     return w_star
 
@@ -394,17 +395,23 @@ def omega_star(states, *, window=WINDOW, reference=None, scale="crossover", offs
     if not (isinstance(n_bootstrap, int) and n_bootstrap >= 0):
         raise ValueError(f"n_bootstrap must be an integer >= 0, got {n_bootstrap!r}")
     s = len(spectra)
-    cross = np.array([crossover_fit(sp)[0] for sp in spectra])
-    in_window = np.array([sp.modes_below(x2 * c) - sp.modes_below(x1 * c) for sp, c in zip(spectra, cross)])
-    order = np.argsort(-in_window, kind="stable")
+    cross, plateau = np.array([crossover_fit(sp) for sp in spectra]).T
+    guesses = np.log(cross)
+    # best resolved: most pooled modes inside the window (a curve counts as infinitely many,
+    # curves among themselves by the fraction of modes inside)
+    share = np.array([np.interp(np.log([x2 * c, x1 * c]), sp.ln_grid, sp.idos()) @ [1, -1]
+                      for sp, c in zip(spectra, cross)])
+    count = np.array([share[k] * sp.n_modes.sum() if sp.resamplable else np.inf
+                      for k, sp in enumerate(spectra)])
+    order = np.lexsort((-share, -count))
     ref = int(order[0]) if reference is None else int(reference)
     if not 0 <= ref < s:
         raise ValueError(f"reference must be an index in [0, {s}), got {reference!r}")
-    w_star, b, cross, plateau = _fit_all(spectra, None, ref, (x1, x2), scale, offset)
+    w_star, b = _fit_all(spectra, None, ref, (x1, x2), scale, offset, guesses)
     _check_windows(spectra, w_star, (x1, x2))
     alternatives = {
         "crossover": cross, "plateau": plateau,
-        "half_plateau": np.array([half_plateau(sp, d) for sp, d in zip(spectra, plateau)]),
+        "half_plateau": np.array([_maybe(half_plateau, sp, d) for sp, d in zip(spectra, plateau)]),
         "idos_level": np.array([_maybe(idos_level, sp, level) for sp in spectra]),
     }
     boot = np.full(s, np.nan)
@@ -415,16 +422,16 @@ def omega_star(states, *, window=WINDOW, reference=None, scale="crossover", offs
         for t in range(n_bootstrap):
             weights = [np.bincount(rng.integers(0, sp.n_realizations, sp.n_realizations),
                                    minlength=sp.n_realizations).astype(float) for sp in spectra]
-            samples[t] = _fit_all(spectra, weights, ref, (x1, x2), scale, offset)[0]
+            samples[t] = _fit_all(spectra, weights, ref, (x1, x2), scale, offset, guesses)[0]
         boot = samples.std(axis=0, ddof=1)
         ratio_err = (samples / samples[:, [ref]]).std(axis=0, ddof=1)
     sys_err = np.full(s, np.nan)
     if systematic:
         alt = []
         for win in SYSTEMATIC_WINDOWS:
-            alt.append(_maybe(lambda w: _fit_checked(spectra, ref, w, scale, offset), win))
+            alt.append(_maybe(lambda w: _fit_checked(spectra, ref, w, scale, offset, guesses), win))
         other = int(order[1]) if order[0] == ref else int(order[0])
-        alt.append(_maybe(lambda r: _fit_checked(spectra, r, (x1, x2), scale, offset), other))
+        alt.append(_maybe(lambda r: _fit_checked(spectra, r, (x1, x2), scale, offset, guesses), other))
         alt = [a for a in alt if np.all(np.isfinite(a))]
         if alt:
             sys_err = np.max(np.abs(np.array(alt) - w_star), axis=0)
@@ -452,9 +459,10 @@ def window_scan(states, overlaps=None, *, lower=WINDOW[0], reference=None, scale
         raise ValueError(f"every overlap must exceed the lower edge {lower}")
     base = omega_star(spectra, window=(lower, float(overlaps[0])), reference=reference,
                       scale=scale, offset=offset, n_bootstrap=0, systematic=False)
+    guesses = np.log(base.alternatives["crossover"])
     out = np.full((len(spectra), len(overlaps)), np.nan)
     for j, x2 in enumerate(overlaps):
-        out[:, j] = _maybe(lambda w: _fit_checked(spectra, base.reference, w, scale, offset),
+        out[:, j] = _maybe(lambda w: _fit_checked(spectra, base.reference, w, scale, offset, guesses),
                            (lower, float(x2)), size=len(spectra))
     return overlaps, out
 

@@ -57,6 +57,51 @@ def plot_dos(states, ax=None, labels=None, integrated=False, bin_width=None):
     return ax
 
 
+def plot_collapse(result, states, ax=None):
+    """The collapsed integrated DOS, I(x omega*) / omega* against x = omega / omega* (log-log),
+    with the overlap window shaded (the seed paper's Fig. 2b).
+
+    Parameters
+    ----------
+    result : fricjam.omega_star.OmegaStar
+    states : sequence
+        The states ``result`` was fitted on (anything :func:`fricjam.omega_star.omega_star` takes).
+    """
+    from .omega_star import as_spectrum
+
+    ax = _axes(ax)
+    for sp, w, b, label in zip(map(as_spectrum, states), result.omega_star, result.offset,
+                               result.labels):
+        i = sp.idos()
+        keep = i > 0
+        x = np.exp(sp.ln_grid[keep]) / w
+        ax.loglog(x, i[keep] / w * np.exp(-b), label=f"{label} ($\\omega^*$={w:.3g})")
+    ax.axvspan(*result.window, color="0.9", zorder=0)
+    ax.set_xlabel(r"$\omega / \omega^*$")
+    ax.set_ylabel(r"$I(\omega) / \omega^*$")
+    ax.legend(frameon=False, fontsize="small")
+    return ax
+
+
+def plot_window_scan(overlaps, omega_star, labels, ax=None):
+    """omega* of each state against the upper edge of the overlap window (the seed paper's Fig. 2a).
+
+    Parameters
+    ----------
+    overlaps : ndarray, shape (W,)
+    omega_star : ndarray, shape (S, W)
+        From :func:`fricjam.omega_star.window_scan`.
+    labels : sequence of str
+    """
+    ax = _axes(ax)
+    for row, label in zip(omega_star, labels):
+        ax.semilogy(overlaps, row, "o-", ms=3, label=label)
+    ax.set_xlabel(r"$\omega_{\rm overlap}$ (window $1 < \omega/\omega^* < \omega_{\rm overlap}$)")
+    ax.set_ylabel(r"$\omega^*$")
+    ax.legend(frameon=False, fontsize="small")
+    return ax
+
+
 def save_figure(ax, path):
     """Write the figure of ``ax`` to ``path`` atomically (format from the suffix)."""
     from pathlib import Path

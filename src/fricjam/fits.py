@@ -1,0 +1,169 @@
+"""Power-law fits with uncertainties for the scaling laws of jamming (``physics.md`` 8).
+
+* :func:`fit_power_law`: ``y = A x^beta``, e.g. omega* vs p, omega* vs Delta z, G/K vs Delta z,
+  K vs p.  A straight line in (ln x, ln y), weighted by the relative errors ``yerr / y`` when
+  given; without errors the scatter sets them (the covariance is scaled by the reduced chi^2).
+* :func:`fit_offset_power_law`: ``y = y0 + A x^beta``, e.g. ``z = z_J + A p^beta`` with z_J and
+  the exponent both free.  Nonlinear least squares in y (Levenberg-Marquardt via
+  :func:`scipy.optimize.curve_fit`), started from the best power law of ``y - y0`` over a scan of
+  ``y0`` below min(y).
+
+Both return a :class:`PowerLaw` with the exponent, prefactor (and offset), their standard
+errors and covariance, chi^2 and the number of degrees of freedom.  Too few points, non-positive
+data where logarithms are taken, or non-finite input raise ValueError.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import curve_fit
+
+
+@dataclass(frozen=True)
+class PowerLaw:
+    """A fitted ``y = offset + prefactor * x^exponent``.
+
+    Attributes
+    ----------
+    exponent, exponent_error : float
+    prefactor, prefactor_error : float
+    offset, offset_error : float
+        0 and 0 for a pure power law.
+    covariance : ndarray, shape (P, P)
+        Of (ln A, beta) for a pure power law, of (y0, A, beta) with an offset.
+    chi2 : float
+        Weighted sum of squared residuals.
+    dof : int
+        Points minus parameters.
+    n : int
+        Number of points.
+    """
+
+    exponent: float
+    exponent_error: float
+    prefactor: float
+    prefactor_error: float
+    offset: float
+    offset_error: float
+    covariance: np.ndarray
+    chi2: float
+    dof: int
+    n: int
+
+    def __call__(self, x):
+        return self.offset + self.prefactor * np.asarray(x, dtype=float) ** self.exponent
+
+    def summary(self):
+        return {k: float(getattr(self, k)) for k in (
+            "exponent", "exponent_error", "prefactor", "prefactor_error", "offset",
+            "offset_error", "chi2")} | {"dof": self.dof, "n": self.n}
+
+
+def _arrays(x, y, yerr, name_x="x", name_y="y"):
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if x.ndim != 1 or x.shape != y.shape:
+        raise ValueError(f"{name_x} and {name_y} must be 1-D of equal length, got {x.shape} and {y.shape}")
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        raise ValueError(f"{name_x} and {name_y} must be finite")
+    if yerr is not None:
+        yerr = np.broadcast_to(np.asarray(yerr, dtype=float), y.shape)
+        if not (np.all(np.isfinite(yerr)) and np.all(yerr > 0)):
+            raise ValueError("yerr must be positive and finite")
+    return x, y, yerr
+
+
+def fit_power_law(x, y, yerr=None):
+    """Fit ``y = A x^beta`` (x, y > 0) by weighted least squares in (ln x, ln y).
+
+    Parameters
+    ----------
+    x, y : array_like, shape (n,)
+        n >= 3 points.
+    yerr : array_like, optional
+        Standard errors of y.
+
+    Returns
+    -------
+    PowerLaw
+    """
+    x, y, yerr = _arrays(x, y, yerr)
+    if len(x) < 3:
+        raise ValueError(f"a power-law fit needs at least 3 points (2 parameters and 1 degree of "
+                         f"freedom), got {len(x)}")
+    if np.any(x <= 0) or np.any(y <= 0):
+        raise ValueError("a power-law fit needs x > 0 and y > 0 (logarithms are taken)")
+    if np.ptp(np.log(x)) == 0:
+        raise ValueError("a power-law fit needs at least two distinct x values")
+    lx, ly = np.log(x), np.log(y)
+    sigma = np.ones_like(ly) if yerr is None else yerr / y
+    a = np.column_stack([np.ones_like(lx), lx]) / sigma[:, None]
+    coef, *_ = np.linalg.lstsq(a, ly / sigma, rcond=None)
+    resid = (ly - coef[0] - coef[1] * lx) / sigma
+    chi2 = float(resid @ resid)
+    dof = len(x) - 2
+    cov = np.linalg.inv(a.T @ a)
+    if yerr is None:
+        cov = cov * chi2 / dof  # errors from the scatter
+    prefactor = math.exp(coef[0])
+    return PowerLaw(exponent=float(coef[1]), exponent_error=float(math.sqrt(cov[1, 1])),
+                    prefactor=prefactor, prefactor_error=prefactor * float(math.sqrt(cov[0, 0])),
+                    offset=0.0, offset_error=0.0, covariance=cov, chi2=chi2, dof=dof, n=len(x))
+
+
+def fit_offset_power_law(x, y, yerr=None, offset=None):
+    """Fit ``y = y0 + A x^beta`` with y0, A and beta free (x > 0, A > 0), e.g. z = z_J + A p^beta.
+
+    Parameters
+    ----------
+    x, y : array_like, shape (n,)
+        n >= 4 points.
+    yerr : array_like, optional
+        Standard errors of y.
+    offset : float, optional
+        Initial guess of y0 (default: from a scan below min(y)).
+
+    Returns
+    -------
+    PowerLaw
+    """
+    x, y, yerr = _arrays(x, y, yerr)
+    if len(x) < 4:
+        raise ValueError(f"an offset power-law fit needs at least 4 points (3 parameters and 1 "
+                         f"degree of freedom), got {len(x)}")
+    if np.any(x <= 0):
+        raise ValueError("an offset power-law fit needs x > 0")
+    if np.ptp(np.log(x)) == 0:
+        raise ValueError("an offset power-law fit needs distinct x values")
+    span = float(np.ptp(y)) or abs(float(y.mean())) or 1.0
+    if offset is None:
+        best = None
+        for y0 in y.min() - span * np.geomspace(1e-3, 10.0, 60):
+            try:
+                trial = fit_power_law(x, y - y0)
+            except ValueError:
+                continue
+            if best is None or trial.chi2 < best[0]:
+                best = (trial.chi2, y0, trial)
+        if best is None:
+            raise ValueError("no offset below min(y) gives a power law")
+        _, y0, start = best
+        p0 = [y0, start.prefactor, start.exponent]
+    else:
+        start = fit_power_law(x, np.maximum(y - offset, 1e-300))
+        p0 = [float(offset), start.prefactor, start.exponent]
+
+    def model(xx, y0, a, beta):
+        return y0 + a * xx**beta
+
+    try:
+        params, cov = curve_fit(model, x, y, p0=p0, sigma=yerr, absolute_sigma=yerr is not None,
+                                maxfev=20000)
+    except RuntimeError as e:
+        raise ValueError(f"the offset power-law fit did not converge: {e}") from None
+    resid = (y - model(x, *params)) / (1.0 if yerr is None else yerr)
+    err = np.sqrt(np.diag(cov))
+    return PowerLaw(exponent=float(params[2]), exponent_error=float(err[2]),
+                    prefactor=float(params[1]), prefactor_error=float(err[1]),
+                    offset=float(params[0]), offset_error=float(err[0]), covariance=cov,
+                    chi2=float(resid @ resid), dof=len(x) - 3, n=len(x))
