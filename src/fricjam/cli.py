@@ -1,5 +1,5 @@
 """Command-line interface: ``fricjam pack``, ``info``, ``modes``, ``dos``, ``moduli``, ``strain``,
-``omega-star``.
+``omega-star``, ``study run|status|collect``, ``figures``, ``report``.
 
 Exit codes: 0 success; 2 bad input (nothing written); 3 a packing did not converge (it is still
 written, flagged ``converged = False``); 4 the result is not defined or not valid (``moduli``: a
@@ -392,6 +392,89 @@ def _cmd_omega_star(args):
     return 0
 
 
+def _cmd_study_run(args):
+    from .executors import DaskExecutor, LocalExecutor
+    from .study import load_study, run_study
+
+    if (args.config is None) == (args.preset is None):
+        raise ValueError("give a study file or --preset (quick, paper), not both or neither")
+    study = load_study(args.config or args.preset)
+    root = Path(args.out or study.name)
+    executor = DaskExecutor(args.scheduler) if args.scheduler else LocalExecutor(args.workers)
+    total = len(study.tasks())
+    print(f"study '{study.name}': {total} tasks in {root}/ on "
+          f"{'Dask at ' + args.scheduler if args.scheduler else f'{executor.workers} local workers'}",
+          file=sys.stderr)
+    t0 = time.perf_counter()
+    ran = run_study(study, root, executor, progress=not args.quiet)
+    wall = time.perf_counter() - t0
+    out = {"study": study.name, "root": str(root), "tasks": total, "ran": ran, "wall": wall}
+    if not args.no_report:
+        from .figures import make_figures
+        from .report import write_report
+        from .results import collect
+
+        res = collect(root)
+        make_figures(res)
+        out["report"] = str(write_report(res))
+    if args.json:
+        json.dump(out, sys.stdout, indent=2)
+        print()
+    else:
+        print(f"{ran} of {total} tasks run in {wall:.1f} s" +
+              (f"; report: {out['report']}" if "report" in out else ""))
+    return 0
+
+
+def _cmd_study_status(args):
+    from .study import status
+
+    s = status(args.root)
+    if args.json:
+        json.dump(s, sys.stdout, indent=2)
+        print()
+        return 0
+    print(f"study '{s['study']}': {s['tasks']} tasks")
+    print(f"{'mu':>6} {'p':>9} {'done':>5} {'pending':>8} {'failed':>7}")
+    for r in s["states"]:
+        print(f"{r['mu']:>6} {r['pressure']:9.3g} {r['done']:5d} {r['pending']:8d} {r['failed']:7d}")
+    for f in s["failures"]:
+        print(f"FAILED mu={f['mu']} p={f['pressure']:g} realization {f['realization']}: "
+              f"{f['status']}: {f['reason']}")
+    return 0
+
+
+def _cmd_study_collect(args):
+    from .results import collect
+
+    res = collect(args.root)
+    out = {"root": str(res.root), "packings": len(res.table), "states": len(res.omega_star),
+           "files": ["results.parquet", "omega_star.parquet", "dos.nc", "fits.json"],
+           "fits": res.fits}
+    if args.json:
+        json.dump(out, sys.stdout, indent=2, default=str)
+        print()
+    else:
+        print(f"collected {out['packings']} packings, omega* of {out['states']} states into "
+              f"{res.root}/ ({', '.join(out['files'])})")
+    return 0
+
+
+def _cmd_figures(args):
+    from .figures import make_figures
+
+    paths = make_figures(args.root, args.out)
+    print(f"wrote {len(paths)} files to {paths[0].parent}/")
+    return 0
+
+
+def _cmd_report(args):
+    from .report import write_report
+
+    print(f"wrote {write_report(args.root, args.out)}")
+    return 0
+
+
 def _add_analysis_options(parser, modes=True):
     from .dynamical import MOBILIZED, VARIANTS
     from .modes import DEFAULT_K, DENSE_MAX_DOF
@@ -520,6 +603,41 @@ def build_parser():
                     help="write omega* against the window's upper edge (Fig. 2a style)")
     _add_analysis_options(om)
     om.set_defaults(func=_cmd_omega_star)
+
+    sd = sub.add_parser("study", help="sweeps over mu, p and realizations",
+                        description="Run, inspect and collect studies (see fricjam.study).")
+    ssub = sd.add_subparsers(dest="study_command", required=True)
+    sr = ssub.add_parser("run", help="run (or resume) a study",
+                         description="Prepare and analyse every packing of a study (skipping "
+                         "completed tasks), then collect it and write its figures and report.")
+    sr.add_argument("config", nargs="?", default=None, help="study TOML file")
+    sr.add_argument("--preset", choices=("quick", "paper"), default=None, help="a built-in study")
+    sr.add_argument("--out", default=None, help="study directory (default: the study's name)")
+    sr.add_argument("--workers", type=_positive(int, "workers"), default=None,
+                    help="local worker processes (default: all cores)")
+    sr.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:8786)")
+    sr.add_argument("--no-report", action="store_true", help="skip collect, figures and report")
+    sr.add_argument("--quiet", action="store_true", help="no progress bar")
+    sr.add_argument("--json", action="store_true", help="print JSON on stdout")
+    sr.set_defaults(func=_cmd_study_run)
+    ss = ssub.add_parser("status", help="task counts per (mu, p) and failures")
+    ss.add_argument("root", help="study directory")
+    ss.add_argument("--json", action="store_true", help="print JSON")
+    ss.set_defaults(func=_cmd_study_status)
+    sc = ssub.add_parser("collect", help="results table, DOS dataset, omega* and fits")
+    sc.add_argument("root", help="study directory")
+    sc.add_argument("--json", action="store_true", help="print JSON")
+    sc.set_defaults(func=_cmd_study_collect)
+
+    fg = sub.add_parser("figures", help="the paper's figures of a collected study",
+                        description="Write fig1a ... fig4b (PNG and PDF) from a collected study.")
+    fg.add_argument("root", help="study directory")
+    fg.add_argument("--out", default=None, help="output directory (default STUDY/figures)")
+    fg.set_defaults(func=_cmd_figures)
+    rp = sub.add_parser("report", help="one HTML page with figures, fits and provenance")
+    rp.add_argument("root", help="study directory")
+    rp.add_argument("--out", default=None, help="output file (default STUDY/report.html)")
+    rp.set_defaults(func=_cmd_report)
     return p
 
 
@@ -530,7 +648,7 @@ def main(argv=None):
         args.pressure = [1e-4]
     try:
         return args.func(args)
-    except (ValueError, FileNotFoundError, TypeError) as e:
+    except (ValueError, FileNotFoundError, TypeError, ImportError) as e:
         print(f"fricjam {args.command}: error: {e}", file=sys.stderr)
         return 2
 

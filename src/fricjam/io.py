@@ -30,6 +30,9 @@ import h5py
 from .contact import ContactLaw
 from .packing import Convergence, Packing
 
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
 FORMAT = "fricjam-packing"
 SCHEMA = 1
 MODES_FORMAT = "fricjam-modes"
@@ -59,6 +62,7 @@ def atomic_write(path):
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     tmp = Path(tmp)
+    os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; the final file gets the usual mode
     try:
         yield tmp
         os.replace(tmp, path)

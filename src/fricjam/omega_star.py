@@ -51,6 +51,14 @@ _POINTS = 50
 _SPAN = 3.0  # search range of a around its initial estimate
 
 
+class UnresolvedStateError(ValueError):
+    """A state's spectrum does not resolve its window (too few modes, or outside its data)."""
+
+    def __init__(self, label, message):
+        super().__init__(message)
+        self.label = label
+
+
 class Spectrum:
     """The integrated DOS of one state, tabulated for fitting, with its realizations.
 
@@ -173,8 +181,8 @@ def crossover_fit(spectrum, weights=None, max_idos=CROSSOVER_MAX):
         low = 1e-12
     use = (i >= low) & (i <= max_idos) & (spectrum.ln_grid <= math.log(spectrum.top))
     if use.sum() < 10:
-        raise ValueError(f"state {spectrum.label!r}: too few modes with I <= {max_idos} for a "
-                         "crossover fit")
+        raise UnresolvedStateError(spectrum.label, f"state {spectrum.label!r}: too few modes with "
+                                   f"I <= {max_idos} for a crossover fit")
     lw, li = spectrum.ln_grid[use], ln_i[use]
     # weights 1 / var(ln I) of an ECDF, I N / (1 - I): the few-mode tail must not dominate
     wt = i[use] / (1.0 - i[use]) if spectrum.resamplable else np.ones(len(lw))
@@ -277,12 +285,14 @@ def _check_windows(spectra, omega, window):
     for sp, w in zip(spectra, omega):
         below = sp.modes_below(window[0] * w)
         if below < MIN_MODES:
-            raise ValueError(f"state {sp.label!r}: only {below:.0f} modes below the window "
-                             f"(omega < {window[0]} omega* = {window[0] * w:.4g}); at least "
-                             f"{MIN_MODES} are needed: pool more packings or use a larger window")
+            raise UnresolvedStateError(
+                sp.label, f"state {sp.label!r}: only {below:.0f} modes below the window (omega < "
+                f"{window[0]} omega* = {window[0] * w:.4g}); at least {MIN_MODES} are needed: "
+                "pool more packings or use a larger window")
         if window[1] * w > sp.top:
-            raise ValueError(f"state {sp.label!r}: the window reaches omega = {window[1] * w:.4g}, "
-                             f"above its exact range (top mode {sp.top:.4g})")
+            raise UnresolvedStateError(
+                sp.label, f"state {sp.label!r}: the window reaches omega = {window[1] * w:.4g}, "
+                f"above its exact range (top mode {sp.top:.4g})")
 
 
 @dataclass(frozen=True)

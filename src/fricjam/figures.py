@@ -1,0 +1,276 @@
+"""The seed paper's figures from a collected study (stored results only), PNG and PDF.
+
+===========  =====================================================================
+fig1a        z against p^(1/3) per mu, with the fitted z_J + A p^beta
+fig1b-e      DOS per mu (0, 0+, an intermediate mu, the largest mu) at several p,
+             frequencies scaled by p^(1/6)
+fig2a        omega* against the upper edge of the overlap window
+fig2b        the collapsed integrated DOS, I(x omega*) / omega* against x
+fig3a        omega* against p per frictional mu
+fig3b        z - 3 against p per frictional mu
+fig3c        omega* against Delta z = z - 3
+fig3d, 3e    frictionless omega* against p and against z - 4
+fig4a        K / p^(1/3) and G / p^(1/3) against p
+fig4b        G / K against Delta z
+===========  =====================================================================
+
+Dashed lines are the power laws of ``fits.json`` with their fitted exponents.  The style is the
+package's own (:data:`STYLE`), applied in a context so that a user's settings are untouched.
+"""
+
+from pathlib import Path
+
+import numpy as np
+
+#: the package's matplotlib style
+STYLE = {
+    "figure.figsize": (4.2, 3.3), "figure.dpi": 100, "savefig.dpi": 200,
+    "font.size": 9, "axes.labelsize": 10, "axes.titlesize": 10, "legend.fontsize": 7,
+    "legend.frameon": False, "axes.spines.top": False, "axes.spines.right": False,
+    "lines.linewidth": 1.3, "lines.markersize": 4, "xtick.direction": "in",
+    "ytick.direction": "in", "axes.prop_cycle": None,
+}
+_COLORS = ["#1b5e9e", "#d9541e", "#2a9d55", "#8e44ad", "#c0392b", "#7f8c8d", "#b8860b",
+           "#16a085", "#34495e", "#e67e22"]
+
+
+def _style():
+    import matplotlib as mpl
+    from cycler import cycler
+
+    return mpl.rc_context({**{k: v for k, v in STYLE.items() if v is not None},
+                           "axes.prop_cycle": cycler(color=_COLORS)})
+
+
+def _new():
+    from matplotlib.figure import Figure
+
+    fig = Figure(layout="constrained")
+    return fig, fig.add_subplot()
+
+
+def _power(ax, fit, x, **kw):
+    if not fit or "error" in fit:
+        return
+    x = np.geomspace(np.nanmin(x), np.nanmax(x), 50)
+    ax.plot(x, fit.get("offset", 0.0) + fit["prefactor"] * x ** fit["exponent"], "--",
+            color=kw.pop("color", "0.4"), lw=1, label=kw.pop("label", f"exponent {fit['exponent']:.2f}"))
+
+
+def _legend(ax, **kw):
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(**kw)
+
+
+def _by_state(table, col):
+    ok = table[table["status"] == "ok"]
+    g = ok.groupby(["mu", "pressure_target"])[col]
+    return g.mean().reset_index(), g.sem().reset_index()
+
+
+def make_figures(results, out=None):
+    """Write every figure of a collected study; returns the written paths.
+
+    Parameters
+    ----------
+    results : StudyResults or path
+        A collected study (:func:`fricjam.results.load_results`).
+    out : path, optional
+        Output directory (default ``<study>/figures``).
+    """
+    from .io import atomic_write
+    from .results import StudyResults, load_results
+
+    res = results if isinstance(results, StudyResults) else load_results(results)
+    out = Path(out) if out else res.root / "figures"
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    with _style():
+        for name, draw in FIGURES.items():
+            fig, ax = _new()
+            draw(res, ax)
+            for ext in ("png", "pdf"):
+                path = out / f"{name}.{ext}"
+                with atomic_write(path) as tmp:
+                    fig.savefig(tmp, format=ext)
+                written.append(path)
+    return written
+
+
+def _mus(res, frictional=None):
+    mus = res.study["mu"]
+    if frictional is True:
+        return [m for m in mus if m != "0"]
+    if frictional is False:
+        return [m for m in mus if m == "0"]
+    return mus
+
+
+def fig1a(res, ax):
+    mean, sem = _by_state(res.table, "z")
+    for mu in _mus(res):
+        m, e = mean[mean["mu"] == mu], sem[sem["mu"] == mu]
+        x = m["pressure_target"].values ** (1 / 3)
+        ax.errorbar(x, m["z"], yerr=e["z"].fillna(0), fmt="o-", label=f"mu={mu}")
+        fit = res.fits["z"].get(mu, {})
+        if "error" not in fit and fit:
+            p = np.geomspace(m["pressure_target"].min(), m["pressure_target"].max(), 50)
+            ax.plot(p ** (1 / 3), fit["offset"] + fit["prefactor"] * p ** fit["exponent"], "--",
+                    color="0.5", lw=0.8)
+    ax.set_xlabel(r"$p^{1/3}$")
+    ax.set_ylabel("$z$ (rattlers removed)")
+    _legend(ax)
+
+
+def _dos_panel(res, ax, mu):
+    ds = res.dos
+    if mu is None or mu not in list(ds["mu"].values):
+        ax.text(0.5, 0.5, "no such mu in this study", ha="center", transform=ax.transAxes)
+        return
+    for p in ds["pressure"].values:
+        d = ds["dos"].sel(mu=mu, pressure=p).values
+        if np.all(np.isnan(d)):
+            continue
+        ax.stairs(d, _edges(ds["omega"].values), label=f"p={p:g}")
+    ax.set_title(f"mu = {mu}")
+    ax.set_xlabel(r"$\omega / p^{1/6}$")
+    ax.set_ylabel(r"$D(\omega)$")
+    _legend(ax)
+
+
+def _edges(centres):
+    w = centres[1] - centres[0]
+    return np.append(centres - w / 2, centres[-1] + w / 2)
+
+
+def _selected(res):
+    """(0, 0+, an intermediate mu, the largest mu) among the study's values."""
+    mus = res.study["mu"]
+    finite = [m for m in mus if m not in ("0", "0+")]
+    mid = finite[len(finite) // 2 - 1] if len(finite) > 1 else (finite[0] if finite else None)
+    large = finite[-1] if finite else None
+    return ["0" if "0" in mus else None, "0+" if "0+" in mus else None, mid, large]
+
+
+def fig1b(res, ax):
+    _dos_panel(res, ax, _selected(res)[0])
+
+
+def fig1c(res, ax):
+    _dos_panel(res, ax, _selected(res)[1])
+
+
+def fig1d(res, ax):
+    _dos_panel(res, ax, _selected(res)[2])
+
+
+def fig1e(res, ax):
+    _dos_panel(res, ax, _selected(res)[3])
+
+
+def fig2a(res, ax):
+    ds = res.dos
+    for mu in ds["mu"].values:
+        for p in ds["pressure"].values:
+            row = ds["omega_star_scan"].sel(mu=mu, pressure=p).values
+            if np.any(np.isfinite(row)):
+                ax.semilogy(ds["overlap"].values, row, "o-", ms=2.5, label=f"mu={mu}, p={p:g}")
+    ax.set_xlabel(r"$\omega_{\rm overlap}$")
+    ax.set_ylabel(r"$\omega^* / p^{1/6}$")
+    _legend(ax, ncol=2, fontsize=5)
+
+
+def fig2b(res, ax):
+    ds, om = res.dos, res.omega_star
+    x = ds["omega_grid"].values
+    for _, r in om.iterrows():
+        i = ds["idos"].sel(mu=r["mu"], pressure=r["pressure_target"]).values
+        w = r["omega_star"]
+        keep = i > 0
+        ax.loglog(x[keep] / w, i[keep] / w * np.exp(-r["offset"]), lw=1,
+                  label=f"mu={r['mu']}, p={r['pressure_target']:g}")
+    ax.axvspan(1, 3, color="0.92", zorder=0)
+    ax.set_xlabel(r"$\omega / \omega^*$")
+    ax.set_ylabel(r"$I(\omega) / \omega^*$")
+    _legend(ax, ncol=2, fontsize=5)
+
+
+def _omega_vs(res, ax, mus, xcol, fit):
+    om = res.omega_star
+    for mu in mus:
+        w = om[om["mu"] == mu]
+        if len(w):
+            ax.errorbar(w[xcol], w["omega_star"], yerr=w["error"].fillna(0), fmt="o", label=f"mu={mu}")
+    sub = om[om["mu"].isin(mus)]
+    if len(sub):
+        _power(ax, fit, sub[xcol].values)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_ylabel(r"$\omega^* / p^{1/6}$")
+    _legend(ax)
+
+
+def fig3a(res, ax):
+    _omega_vs(res, ax, _mus(res, True), "pressure_target", None)
+    ax.set_xlabel("$p$")
+
+
+def fig3b(res, ax):
+    mean, _ = _by_state(res.table, "z")
+    for mu in _mus(res, True):
+        m = mean[mean["mu"] == mu]
+        ax.loglog(m["pressure_target"], m["z"] - 3, "o-", label=f"mu={mu}")
+    ax.set_xlabel("$p$")
+    ax.set_ylabel("$z - 3$")
+    _legend(ax)
+
+
+def fig3c(res, ax):
+    _omega_vs(res, ax, _mus(res, True), "delta_z", res.fits.get("omega_star_vs_delta_z"))
+    ax.set_xlabel(r"$\Delta z = z - 3$")
+
+
+def fig3d(res, ax):
+    _omega_vs(res, ax, _mus(res, False), "pressure_target", res.fits.get("frictionless_omega_star_vs_p"))
+    ax.set_xlabel("$p$ (frictionless)")
+
+
+def fig3e(res, ax):
+    _omega_vs(res, ax, _mus(res, False), "delta_z", res.fits.get("frictionless_omega_star_vs_z4"))
+    ax.set_xlabel("$z - 4$ (frictionless)")
+
+
+def fig4a(res, ax):
+    ok = res.table[res.table["status"] == "ok"].copy()
+    ok["Ks"] = ok["K"] / ok["pressure"] ** (1 / 3)
+    ok["Gs"] = ok["G"] / ok["pressure"] ** (1 / 3)
+    g = ok.groupby(["mu", "pressure_target"])[["Ks", "Gs"]].mean().reset_index()
+    for k, mu in enumerate(_mus(res)):
+        m = g[g["mu"] == mu]
+        c = _COLORS[k % len(_COLORS)]
+        ax.semilogx(m["pressure_target"], m["Ks"], "o-", color=c, label=f"K, mu={mu}")
+        ax.semilogx(m["pressure_target"], m["Gs"], "s--", color=c, mfc="none", label="G")
+    ax.set_xlabel("$p$")
+    ax.set_ylabel(r"$K / p^{1/3}$, $G / p^{1/3}$")
+    _legend(ax, ncol=2, fontsize=5)
+
+
+def fig4b(res, ax):
+    ok = res.table[res.table["status"] == "ok"]
+    g = ok.groupby(["mu", "pressure_target"])[["G/K", "delta_z"]].mean().reset_index()
+    for mu in _mus(res):
+        m = g[g["mu"] == mu]
+        ax.plot(m["delta_z"], m["G/K"], "o", label=f"mu={mu}")
+    fr = g[(g["mu"] != "0") & (g["G/K"] > 0)]
+    if len(fr):
+        _power(ax, res.fits.get("G/K_vs_delta_z"), fr["delta_z"].values)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(r"$\Delta z$ ($z - 3$; $z - 4$ at mu = 0)")
+    ax.set_ylabel("$G / K$")
+    _legend(ax)
+
+
+FIGURES = {"fig1a": fig1a, "fig1b": fig1b, "fig1c": fig1c, "fig1d": fig1d, "fig1e": fig1e,
+           "fig2a": fig2a, "fig2b": fig2b, "fig3a": fig3a, "fig3b": fig3b, "fig3c": fig3c,
+           "fig3d": fig3d, "fig3e": fig3e, "fig4a": fig4a, "fig4b": fig4b}

@@ -1,0 +1,394 @@
+"""Studies: sweeps over friction, pressure and realizations, resumable, on any executor.
+
+A study is a TOML file (or a built-in preset) with these keys (unknown keys are rejected)::
+
+    name = "quick"
+    n = 256                                 # grains per packing
+    mu = [0, "0+", 0.1, 1, "inf"]           # "0+": frictionless packing, springs switched on
+    pressure = [1e-4, 1e-3, 1e-2, 3e-2]     # targets p / (E_eff <D>)
+    realizations = 4                        # seeds seed, seed + 1, ...
+    seed = 0
+    [law]          # ContactLaw fields except mu (tangential, lever_arm, poisson, ...)
+    [protocol]     # Protocol fields (phi0, gamma_factor, relax, max_steps, ...)
+    [tolerances]   # Tolerances fields
+    [analysis]     # variant, mobilized (friction follows mu: "0" -> off, "0+" -> on)
+
+Every (mu, p, realization) is a **task** whose identity is a hash of its resolved parameters.
+A task prepares (or reuses) its packing, stored under ``packings/<packing hash>.h5`` (the mu = 0
+and 0+ tasks of one seed share it), computes the modes and the moduli, and writes, each
+atomically, ``tasks/<id>/modes.h5``, ``tasks/<id>/summary.json`` (one row of the results table)
+and last the completion marker ``tasks/<id>/done``.  Re-running a study skips the tasks with a
+marker, so a killed run loses at most the tasks in flight; leftover temporary files of killed
+writers are removed at the start.  A packing that does not converge completes its task with
+``status = "not converged"`` and the reason (``fricjam study status`` lists them).
+"""
+
+import hashlib
+import json
+import math
+import os
+import time
+import tomllib
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+
+#: the built-in presets (``quick``: the README's main job; ``paper``: the seed paper's scale)
+PRESETS = {
+    "quick": {"name": "quick", "n": 256, "mu": [0, "0+", 0.1, 1, "inf"],
+              "pressure": [1e-4, 1e-3, 1e-2, 3e-2], "realizations": 4, "seed": 0},
+    "paper": {"name": "paper", "n": 1000, "mu": [0, "0+", 0.01, 0.1, 0.3, 1, 10, "inf"],
+              "pressure": [5e-6, 2e-5, 1e-4, 5e-4, 2e-3, 1e-2, 3e-2], "realizations": 20,
+              "seed": 0},
+}
+_TOP = {"name", "n", "mu", "pressure", "realizations", "seed", "law", "protocol", "tolerances",
+        "analysis"}
+_ANALYSIS = {"variant": "leiden", "mobilized": "stick"}
+
+
+@dataclass(frozen=True)
+class Study:
+    """A validated study (see the module docstring)."""
+
+    name: str
+    n: int
+    mu: tuple
+    pressure: tuple
+    realizations: int
+    seed: int = 0
+    law: dict = field(default_factory=dict)
+    protocol: dict = field(default_factory=dict)
+    tolerances: dict = field(default_factory=dict)
+    analysis: dict = field(default_factory=lambda: dict(_ANALYSIS))
+
+    def to_dict(self):
+        return asdict(self)
+
+    def tasks(self):
+        """All tasks, in (mu, p, realization) order."""
+        return [Task(self, mu, p, r) for mu in self.mu for p in self.pressure
+                for r in range(self.realizations)]
+
+
+def mu_value(label):
+    """The friction coefficient of a packing for a mu label ("0+" -> 0, "inf" -> inf)."""
+    return 0.0 if label == "0+" else float(label)
+
+
+def friction_mode(label):
+    """The analysis friction mode of a mu label."""
+    return "on" if label == "0+" else "packing"
+
+
+def _mu_label(v):
+    if isinstance(v, str):
+        v = v.strip().lower()
+        if v in ("0+", "inf"):
+            return v
+        try:
+            x = float(v)
+        except ValueError:
+            raise ValueError(f"mu entries must be numbers >= 0, '0+' or 'inf', got {v!r}") from None
+    elif isinstance(v, (int, float)) and not isinstance(v, bool):
+        x = float(v)
+    else:
+        raise ValueError(f"mu entries must be numbers >= 0, '0+' or 'inf', got {v!r}")
+    if math.isnan(x) or x < 0:
+        raise ValueError(f"mu entries must be >= 0, got {v!r}")
+    return "inf" if math.isinf(x) else format(x, "g")
+
+
+def load_study(source):
+    """A :class:`Study` from a preset name, a TOML path or a dict, validated before any work."""
+    if isinstance(source, Study):
+        return source
+    if isinstance(source, dict):
+        raw = source
+    elif str(source) in PRESETS:
+        raw = PRESETS[str(source)]
+    else:
+        path = Path(source)
+        if not path.is_file():
+            raise FileNotFoundError(f"study file {str(path)!r} does not exist (presets: {sorted(PRESETS)})")
+        try:
+            raw = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as e:
+            raise ValueError(f"{str(path)!r} is not valid TOML: {e}") from None
+    return validate_study(raw)
+
+
+def validate_study(raw):
+    """Check a study dict; raise ValueError naming the key and what is allowed."""
+    from .contact import ContactLaw
+    from .protocol import Protocol, Tolerances, validate
+
+    unknown = set(raw) - _TOP
+    if unknown:
+        raise ValueError(f"unknown study key(s) {sorted(unknown)}; allowed: {sorted(_TOP)}")
+    for key in ("n", "mu", "pressure", "realizations"):
+        if key not in raw:
+            raise ValueError(f"the study needs '{key}'")
+    n, reals, seed = raw["n"], raw["realizations"], raw.get("seed", 0)
+    for key, v in (("n", n), ("realizations", reals), ("seed", seed)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < (0 if key == "seed" else 1):
+            raise ValueError(f"{key} must be a {'non-negative' if key == 'seed' else 'positive'} "
+                             f"integer, got {v!r}")
+    mus = raw["mu"] if isinstance(raw["mu"], list) else [raw["mu"]]
+    if not mus:
+        raise ValueError("mu must be a non-empty list")
+    mus = tuple(dict.fromkeys(_mu_label(v) for v in mus))
+    ps = raw["pressure"] if isinstance(raw["pressure"], list) else [raw["pressure"]]
+    if not ps:
+        raise ValueError("pressure must be a non-empty list")
+    for section, cls in (("law", ContactLaw), ("protocol", Protocol), ("tolerances", Tolerances)):
+        sec = raw.get(section, {})
+        if not isinstance(sec, dict):
+            raise ValueError(f"[{section}] must be a table")
+        allowed = {f.name for f in fields(cls)} - {"mu"}
+        bad = set(sec) - allowed
+        if bad:
+            raise ValueError(f"unknown [{section}] key(s) {sorted(bad)}; allowed: {sorted(allowed)}")
+    analysis = dict(_ANALYSIS)
+    sec = raw.get("analysis", {})
+    bad = set(sec) - set(_ANALYSIS)
+    if bad:
+        raise ValueError(f"unknown [analysis] key(s) {sorted(bad)}; allowed: {sorted(_ANALYSIS)}")
+    analysis.update(sec)
+    from .dynamical import check_options
+
+    check_options(analysis["variant"], "packing", analysis["mobilized"])
+    protocol = Protocol(**raw.get("protocol", {}))
+    tolerances = Tolerances(**raw.get("tolerances", {}))
+    law = ContactLaw(mu=0.5, **raw.get("law", {}))  # validates the fields
+    _, pressures = validate(n, 0.5, ps, seed, protocol, tolerances, law)
+    return Study(name=str(raw.get("name", "custom")), n=n, mu=mus,
+                 pressure=tuple(sorted(set(pressures))), realizations=reals, seed=seed,
+                 law=dict(raw.get("law", {})), protocol=dict(raw.get("protocol", {})),
+                 tolerances=dict(raw.get("tolerances", {})), analysis=analysis)
+
+
+def _digest(obj):
+    return hashlib.sha256(json.dumps(obj, sort_keys=True).encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class Task:
+    """One (mu, p, realization) of a study."""
+
+    study: Study
+    mu: str
+    pressure: float
+    realization: int
+
+    @property
+    def seed(self):
+        return self.study.seed + self.realization
+
+    def packing_params(self):
+        s = self.study
+        return {"n": s.n, "mu": mu_value(self.mu), "pressure": self.pressure, "seed": self.seed,
+                "law": s.law, "protocol": s.protocol, "tolerances": s.tolerances}
+
+    def params(self):
+        return {**self.packing_params(), "mu_label": self.mu, "friction": friction_mode(self.mu),
+                "analysis": self.study.analysis}
+
+    @property
+    def id(self):
+        return _digest(self.params())
+
+    @property
+    def packing_id(self):
+        return _digest(self.packing_params())
+
+
+def run_task(task, root):
+    """Run one task into the study directory ``root`` (idempotent); returns its summary row."""
+    from .contact import ContactLaw
+    from .elasticity import FloppyNetworkError, elastic_moduli
+    from .io import atomic_write, load_packing, save_modes
+    from .modes import vibrational_modes
+    from .protocol import Protocol, Tolerances, prepare
+
+    root = Path(root)
+    out = root / "tasks" / task.id
+    if (out / "done").exists():
+        return json.loads((out / "summary.json").read_text())
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    pk_path = root / "packings" / f"{task.packing_id}.h5"
+    if pk_path.exists():
+        pk = load_packing(pk_path)
+    else:
+        pk_path.parent.mkdir(parents=True, exist_ok=True)
+        s = task.study
+        law = ContactLaw(mu=mu_value(task.mu), **s.law)
+        pk = prepare(s.n, None, task.pressure, task.seed, law=law, protocol=Protocol(**s.protocol),
+                     tolerances=Tolerances(**s.tolerances))
+        pk.save(pk_path)
+    t_pack = time.perf_counter() - t0
+    row = {"task": task.id, "packing": task.packing_id, "mu": task.mu, "mu_value": mu_value(task.mu),
+           "friction": friction_mode(task.mu), "pressure_target": task.pressure,
+           "realization": task.realization, "seed": task.seed, "n": pk.n,
+           "pressure": pk.pressure, "phi": pk.phi, "converged": pk.converged,
+           "reason": pk.convergence.reason, "steps": pk.convergence.steps,
+           "force_residual": pk.convergence.force_residual,
+           "pressure_error": pk.convergence.pressure_error, "status": "ok", "error": ""}
+    if not pk.converged:
+        row["status"] = "not converged"
+    else:
+        a = task.study.analysis
+        modes = vibrational_modes(pk, a["variant"], friction_mode(task.mu), a["mobilized"],
+                                  source=str(pk_path.relative_to(root)))
+        save_modes([modes], out / "modes.h5")
+        net = modes.meta["network"]
+        row.update({"z": net["z"], "z_all": net["z_all"], "rattler_fraction": net["rattler_fraction"],
+                    "mobilized_fraction": net["mobilized_fraction"], "n_m": net["n_m"],
+                    "delta_z": net["delta_z"], "zero_modes": modes.n_zero,
+                    "negative_modes": modes.n_negative})
+        try:
+            m = elastic_moduli(pk, a["variant"], friction_mode(task.mu), a["mobilized"])
+            row.update({"K": m.bulk, "G": m.shear, "G1": m.shear_1, "G2": m.shear_2,
+                        "K_affine": m.affine_bulk, "G_affine": m.affine_shear})
+        except FloppyNetworkError as e:
+            row.update({"status": "floppy", "error": str(e)})
+    row["runtime_packing"] = t_pack
+    row["runtime"] = time.perf_counter() - t0
+    row["version"] = __version__
+    _write_text(out / "summary.json", json.dumps(_clean(row), indent=1))
+    _write_text(out / "done", "")
+    return _clean(row)
+
+
+def _clean(row):
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else
+                v.item() if isinstance(v, np.generic) else v) for k, v in row.items()}
+
+
+def _write_text(path, text):
+    from .io import atomic_write
+
+    with atomic_write(path) as tmp:
+        tmp.write_text(text)
+
+
+def prepare_root(study, root):
+    """Create or check the study directory: ``study.json`` must match, leftovers are removed."""
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    spec = root / "study.json"
+    config = study.to_dict()
+    if spec.exists():
+        old = json.loads(spec.read_text())
+        if old != json.loads(json.dumps(config)):
+            raise ValueError(f"{str(root)!r} holds a different study ({old.get('name')!r}); use "
+                             "another directory")
+    else:
+        _write_text(spec, json.dumps(config, indent=1))
+    for tmp in root.rglob(".*.tmp"):  # partial files of killed writers
+        tmp.unlink(missing_ok=True)
+    return root
+
+
+def pending(study, root):
+    """Tasks without a completion marker."""
+    return [t for t in study.tasks() if not (Path(root) / "tasks" / t.id / "done").exists()]
+
+
+def run_study(study, root, executor=None, progress=True):
+    """Run every pending task of ``study`` in ``root`` on ``executor`` (local processes by
+    default); returns the number of tasks run now."""
+    from .executors import LocalExecutor
+
+    study = load_study(study)
+    root = prepare_root(study, root)
+    todo = pending(study, root)
+    executor = executor or LocalExecutor()
+    bar = ProgressBar(len(study.tasks()), len(study.tasks()) - len(todo), executor.workers) \
+        if progress else None
+    for _ in executor.map(run_task, todo, root):
+        if bar:
+            bar.step()
+    if bar:
+        bar.close()
+    return len(todo)
+
+
+def status(root):
+    """Counts of done / pending / failed tasks per (mu, p), and the failures with reasons."""
+    root = Path(root)
+    spec = root / "study.json"
+    if not spec.exists():
+        raise FileNotFoundError(f"{str(root)!r} is not a study directory (no study.json)")
+    study = validate_study(json.loads(spec.read_text()))
+    rows, failures = {}, []
+    for t in study.tasks():
+        key = (t.mu, t.pressure)
+        entry = rows.setdefault(key, {"mu": t.mu, "pressure": t.pressure, "done": 0, "pending": 0,
+                                      "failed": 0})
+        done = root / "tasks" / t.id / "done"
+        if not done.exists():
+            entry["pending"] += 1
+            continue
+        entry["done"] += 1
+        s = json.loads((root / "tasks" / t.id / "summary.json").read_text())
+        if s["status"] != "ok":
+            entry["failed"] += 1
+            failures.append({"task": t.id, "mu": t.mu, "pressure": t.pressure,
+                             "realization": t.realization, "status": s["status"],
+                             "reason": s["error"] or s["reason"]})
+    return {"study": study.name, "tasks": len(study.tasks()), "states": list(rows.values()),
+            "failures": failures}
+
+
+class ProgressBar:
+    """An overall progress bar with ETA on a terminal (a log line every 10 s otherwise)."""
+
+    def __init__(self, total, done=0, workers=1, stream=None):
+        import sys
+
+        self.total, self.done, self.start_done = total, done, done
+        self.stream = stream or sys.stderr
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.t0 = self.last = time.monotonic()
+        self.workers = workers
+        self._draw(force=True)
+
+    def step(self):
+        self.done += 1
+        self._draw()
+
+    def _draw(self, force=False):
+        now = time.monotonic()
+        if not (force or self.tty or now - self.last > 10 or self.done == self.total):
+            return
+        self.last = now
+        ran = self.done - self.start_done
+        eta = (now - self.t0) / ran * (self.total - self.done) if ran else math.nan
+        width = 30
+        fill = int(width * self.done / max(self.total, 1))
+        line = (f"[{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} tasks  "
+                f"elapsed {_hms(now - self.t0)}  eta {_hms(eta)}")
+        self.stream.write(("\r" + line) if self.tty else line + "\n")
+        self.stream.flush()
+
+    def close(self):
+        if self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _hms(seconds):
+    if not math.isfinite(seconds):
+        return "--:--"
+    s = int(seconds)
+    return f"{s // 3600:d}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60:02d}:{s % 60:02d}"
+
+
+def set_single_threaded():
+    """One numba thread and one BLAS thread per worker process (set before they start)."""
+    for var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = "1"

@@ -1,0 +1,164 @@
+"""Studies: configuration, resumable execution on any executor, collection, figures, report (issue 6)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import fricjam
+from fricjam import cli
+from fricjam.executors import LocalExecutor
+from fricjam.figures import FIGURES
+from fricjam.study import load_study, run_study, status
+
+TINY = {"name": "tiny", "n": 64, "mu": [0, "0+", 1], "pressure": [1e-3, 1e-2], "realizations": 2,
+        "seed": 1}
+VOLATILE = ("runtime", "runtime_packing")  # wall-clock columns: the only ones allowed to differ
+
+
+def rows(root):
+    out = {}
+    for p in Path(root, "tasks").glob("*/summary.json"):
+        assert (p.parent / "done").exists()
+        r = json.loads(p.read_text())
+        out[r["task"]] = {k: v for k, v in r.items() if k not in VOLATILE}
+    return out
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    root = tmp_path_factory.mktemp("tiny")
+    ran = run_study(load_study(TINY), root, LocalExecutor(2), progress=False)
+    assert ran == 12
+    return root
+
+
+def test_tiny_study_end_to_end(tiny, capsys):
+    from fricjam.results import collect
+
+    res = collect(tiny)
+    t = res.table
+    assert len(t) == 12 and set(t["mu"]) == {"0", "0+", "1"}
+    assert (t["status"] == "ok").all(), t[["status", "error"]]
+    for col in ("pressure", "phi", "z", "z_all", "rattler_fraction", "mobilized_fraction", "K", "G",
+                "runtime", "steps"):
+        assert np.all(np.isfinite(t[col].astype(float))), col
+    # 0 and 0+ share their packings, and 0+ counts Delta z from 3
+    a, b = t[t["mu"] == "0"], t[t["mu"] == "0+"]
+    assert list(a["packing"]) == list(b["packing"])
+    np.testing.assert_allclose(b["delta_z"].values, a["delta_z"].values + 1)
+    ds = res.dos
+    assert ds["dos"].shape[:2] == (3, 2) and ds["idos"].shape == (3, 2, 400)
+    widths = np.diff(ds["omega"].values)[0]
+    np.testing.assert_allclose(ds["dos"].sum("omega").values * widths, 1.0, rtol=1e-12)
+    assert np.all(np.diff(ds["idos"].values, axis=2) >= 0)
+    assert (ds["n_packings"].values == 2).all()
+    assert set(res.fits) >= {"z", "omega_star_vs_p", "G/K_vs_delta_z", "K/p^(1/3)", "left_out"}
+    # figures and report from the stored results
+    assert cli.main(["figures", str(tiny)]) == 0
+    for name in FIGURES:
+        for ext in ("png", "pdf"):
+            assert (tiny / "figures" / f"{name}.{ext}").stat().st_size > 1000, name
+    assert cli.main(["report", str(tiny)]) == 0
+    page = (tiny / "report.html").read_text()
+    assert page.count("<img") == len(FIGURES) and "z_J" in page and fricjam.__version__ in page
+    loaded = fricjam.results.load_results(tiny)
+    assert loaded.table.equals(res.table)
+    capsys.readouterr()
+    assert cli.main(["study", "status", str(tiny), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["tasks"] == 12 and all(r["done"] == 2 and r["pending"] == 0 for r in s["states"])
+
+
+def test_same_seed_same_study_and_rerun_skips(tiny, tmp_path):
+    assert run_study(load_study(TINY), tiny, progress=False) == 0  # all done: nothing runs
+    with pytest.raises(ValueError, match="holds a different study"):
+        run_study(load_study({**TINY, "seed": 2}), tiny, progress=False)
+
+
+def test_killed_study_resumes_to_the_same_results(tmp_path, tiny):
+    config = tmp_path / "kill.toml"
+    config.write_text('name = "kill"\nn = 96\nmu = [0, 1]\npressure = [1e-4, 1e-3]\n'
+                      'realizations = 3\nseed = 5\n')
+    root = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "fricjam", "study", "run", str(config), "--out", str(root),
+           "--workers", "2", "--no-report", "--quiet"]
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and len(list(root.glob("tasks/*/done"))) < 1:
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)  # the CLI and its worker pool
+    proc.wait()
+    done = len(list(root.glob("tasks/*/done")))
+    assert 1 <= done < 12, done
+    assert status(root)["tasks"] == 12
+    # resume, and compare with an uninterrupted run
+    assert subprocess.run(cmd, check=False).returncode == 0
+    clean = tmp_path / "clean"
+    assert subprocess.run(cmd[:7] + [str(clean)] + cmd[8:], check=False).returncode == 0
+    assert rows(root) == rows(clean) and len(rows(root)) == 12
+    assert not list(root.rglob("*.tmp"))
+    for p in root.glob("packings/*.h5"):
+        assert fricjam.load_packing(p) == fricjam.load_packing(clean / "packings" / p.name)
+
+
+def test_dask_local_cluster_gives_identical_tables(tiny, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    from fricjam.executors import DaskExecutor
+
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        ran = run_study(load_study(TINY), tmp_path, DaskExecutor(client), progress=False)
+    assert ran == 12
+    assert rows(tmp_path) == rows(tiny)
+
+
+@pytest.mark.parametrize("change,needle", [
+    ({"colour": "red"}, "unknown study key"),
+    ({"pressure": [1e-3, -1e-2]}, "pressure must be a positive"),
+    ({"mu": []}, "mu must be a non-empty list"),
+    ({"n": 8}, "n=8 is too small"),
+    ({"mu": [0, "lots"]}, "mu entries must be numbers"),
+    ({"protocol": {"phi_0": 0.3}}, "unknown \\[protocol\\] key"),
+    ({"analysis": {"variant": "nope"}}, "variant must be one of"),
+    ({"realizations": 0}, "realizations must be a positive integer"),
+])
+def test_bad_study_files_are_rejected_before_work(tmp_path, capsys, change, needle):
+    import tomllib  # noqa: F401  (the files below are TOML)
+
+    raw = {**TINY, **change}
+    path = tmp_path / "bad.toml"
+    path.write_text(_toml(raw))
+    out = tmp_path / "out"
+    code = cli.main(["study", "run", str(path), "--out", str(out), "--quiet"])
+    assert code == 2 and needle.replace("\\", "") in capsys.readouterr().err.replace("\\", "")
+    assert not out.exists()
+
+
+def test_presets_are_valid():
+    quick, paper = load_study("quick"), load_study("paper")
+    assert len(quick.tasks()) == 80 and quick.n == 256
+    assert paper.n == 1000 and paper.realizations == 20 and "0+" in paper.mu and "inf" in paper.mu
+    assert len({t.id for t in paper.tasks()}) == len(paper.tasks())
+
+
+def _toml(d):
+    def value(v):
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        return repr(v)
+    lines = [f"{k} = {value(v)}" for k, v in d.items() if not isinstance(v, dict)]
+    for k, v in d.items():
+        if isinstance(v, dict):
+            lines.append(f"[{k}]")
+            lines.extend(f"{kk} = {value(vv)}" for kk, vv in v.items())
+    return "\n".join(lines) + "\n"
