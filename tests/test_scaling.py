@@ -7,7 +7,7 @@ import pytest
 
 from fricjam import cli
 from fricjam.fits import fit_offset_power_law, fit_power_law
-from fricjam.omega_star import Spectrum, _crossover, crossover_fit, omega_star, window_scan
+from fricjam.collapse import Spectrum, _crossover, crossover_fit, omega_star, window_scan
 
 # synthetic spectra: I(w) = D w* (x - 1 + e^-x), x = w / w*, up to W_C (a plateau of the same
 # height D for every state, so the collapse is exact), the rest spread uniformly over [W_C, W_C + 2]
@@ -68,22 +68,24 @@ def test_offset_absorbs_different_plateau_heights():
 
 
 def test_ratios_recovered_with_finite_sample_noise():
-    """Two decades of omega*, 20 realizations each.  The collapse's statistical error is set by
-    the modes below the window (sigma(ln omega*) ~ 1.2 / sqrt(N(omega < omega*)), the pooled
-    count enters I directly): states with >~ 5000 of them are recovered within 2%, the sparse
-    ones within their error bars."""
+    """Two decades of omega* at a realistic size (20 packings of 3000 modes): every ratio within
+    3 of its bootstrap errors.  The statistical error is ~1.2 / sqrt(N(omega < omega*)) (the
+    pooled count below the window enters I directly), so 2% needs many modes: with >= 3.5e4
+    pooled modes below omega* (error ~0.6%), the ratios are recovered within 2%."""
     truth = TWO_DECADES
-    modes = np.minimum(2e5, 4e4 * (0.5 / truth) ** 0.5).astype(int)  # per realization
-    sts = states(truth, modes, seed=3)
+    sts = states(truth, 3000, seed=3)
     res = omega_star(sts, n_bootstrap=100, seed=1)
-    ratio = res.ratio / (truth / truth[res.reference])
-    below = np.array([sp.modes_below(w) for sp, w in zip(sts, truth)])
-    well = below > 5000
-    assert well.sum() >= 3
-    assert np.all(np.abs(ratio[well] - 1) < 0.02), (ratio, below)
-    sigma = np.where(np.arange(len(truth)) == res.reference, np.inf, res.ratio_error / res.ratio)
-    assert np.all(np.abs(ratio - 1) < 3 * sigma + 1e-12)
-    assert np.all(res.error[np.isfinite(res.error)] >= res.bootstrap[np.isfinite(res.error)])
+    ratio = res.ratio / (truth / truth[res.reference]) - 1
+    sigma = res.ratio_error / res.ratio
+    other = np.arange(len(truth)) != res.reference
+    assert np.all(np.abs(ratio[other]) < 3 * sigma[other]), (ratio, sigma)
+    assert np.all(sigma[other] > 0.005)  # finite-sample noise is really there
+    # many modes: 2%
+    big = np.array([0.2, 0.6, 2.0])
+    modes = np.ceil(3.5e4 / (D_PL * big * _crossover(np.ones(1))) / 20).astype(int)
+    res = omega_star(states(big, modes, seed=4), n_bootstrap=0, systematic=False)
+    assert np.all(res.modes_below >= 3.4e4)
+    np.testing.assert_allclose(res.ratio, big / big[res.reference], rtol=0.02)
 
 
 def test_error_bars_cover_the_truth():
@@ -91,7 +93,7 @@ def test_error_bars_cover_the_truth():
     their stated confidence (1 sigma ~ 68%, 2 sigma ~ 95%)."""
     truth = np.array([0.1, 0.3, 1.0])
     z = []
-    for seed in range(8):
+    for seed in range(12):
         res = omega_star(states(truth, 4000, seed=100 + seed), n_bootstrap=60, seed=seed,
                          systematic=False, reference=2)
         r, e = res.ratio[:2], res.ratio_error[:2]  # the reference (index 2) has ratio 1 exactly
@@ -99,6 +101,35 @@ def test_error_bars_cover_the_truth():
     z = np.abs(np.array(z))
     assert 0.4 <= np.mean(z < 1) <= 0.95, z
     assert np.mean(z < 2) >= 0.8, z
+
+
+def test_frequency_window_partial_spectra_and_half_plateau():
+    curves = [exact(w) for w in (0.1, 0.3, 1.0)]
+    fixed = omega_star(curves, window=(0.3, 0.9), window_units="frequency", n_bootstrap=0)
+    np.testing.assert_allclose(fixed.ratio, np.array([0.1, 0.3, 1.0]) / [0.1, 0.3, 1.0][fixed.reference],
+                               rtol=1e-5)
+    # a partial spectrum (the lowest modes only) gives the same omega* as the whole one
+    rng = np.random.default_rng(8)
+    parts = [sample(0.3, 5000, rng) for _ in range(10)]
+    whole = Spectrum.from_frequencies(parts, label="whole")
+    top = 2.0
+    cut = Spectrum.from_frequencies([p[p <= top] for p in parts], n_modes=[5000] * 10, top=top,
+                                    label="cut")
+    ref = exact(1.0)
+    grid = np.geomspace(0.01, 1.9, 50)
+    # equal to the tabulation: between grid points (steps of ~0.002 in ln omega, where
+    # d ln I / d ln omega <= 2) linear interpolation differs by < 1%
+    np.testing.assert_allclose(np.interp(np.log(grid), cut.ln_grid, cut.idos()),
+                               np.interp(np.log(grid), whole.ln_grid, whole.idos()), rtol=1e-2)
+    a = omega_star([whole, ref], reference=1, n_bootstrap=0, systematic=False)
+    b = omega_star([cut, ref], reference=1, n_bootstrap=0, systematic=False)
+    # same data below the top; the two tables differ only in their grids (statistical error ~5%)
+    assert b.omega_star[0] == pytest.approx(a.omega_star[0], rel=0.01)
+    # the half-plateau frequency of noisy data (smoothed over >= 400 modes, ~5% noise)
+    noisy = states([0.2, 1.0], 3000, seed=9)
+    res = omega_star(noisy, n_bootstrap=0, systematic=False)
+    np.testing.assert_allclose(res.alternatives["half_plateau"], np.log(2) * np.array([0.2, 1.0]),
+                               rtol=0.15)
 
 
 def test_window_scan_and_degenerate_input():
@@ -173,6 +204,16 @@ def test_power_law_bad_input():
         fit_power_law([1, 1, 1], [1, 2, 3])
     with pytest.raises(ValueError, match="yerr must be positive"):
         fit_power_law([1, 2, 3], [1, 2, 3], yerr=[1, 0, 1])
+    with pytest.raises(ValueError, match="degenerate|not positive"):
+        fit_offset_power_law([1, 2, 3, 4, 5], [2.0] * 5)  # y0 and A are not separable
+    with pytest.raises(ValueError, match="n_bootstrap must be 0 or an integer >= 2"):
+        omega_star([exact(0.1), exact(1.0)], n_bootstrap=1)
+    with pytest.raises(ValueError, match="scale must be"):
+        omega_star([exact(0.1), exact(1.0)], scale=float("inf"))
+    with pytest.raises(ValueError, match="finite"):
+        Spectrum.from_frequencies([np.array([1.0, np.nan] * 10)])
+    with pytest.raises(ValueError, match="n_modes must be at least"):
+        Spectrum.from_frequencies([np.linspace(0.1, 1, 20)], n_modes=[10])
 
 
 def test_omega_star_command(tmp_path, capsys, frictional_packing, frictionless_packing):

@@ -26,7 +26,7 @@ from .fits import PowerLaw, fit_offset_power_law, fit_power_law  # noqa: E402
 from .io import load_modes, load_packing, save_modes, save_packing  # noqa: E402
 from .modes import Modes, vibrational_modes  # noqa: E402
 from .network import Network, contact_network  # noqa: E402
-from .omega_star import OmegaStar, Spectrum, omega_star, window_scan  # noqa: E402
+from .collapse import OmegaStar, Spectrum, omega_star, window_scan  # noqa: E402
 from .packing import Convergence, Packing  # noqa: E402
 from .protocol import Protocol, Tolerances, prepare  # noqa: E402
 from .strain import StrainResponse, strain_experiment  # noqa: E402

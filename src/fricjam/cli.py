@@ -3,7 +3,8 @@
 
 Exit codes: 0 success; 2 bad input (nothing written); 3 a packing did not converge (it is still
 written, flagged ``converged = False``); 4 the result is not defined or not valid (``moduli``: a
-network with floppy modes; ``strain``: contacts changed or slid during the experiment).
+network with floppy modes; ``strain``: contacts changed or slid during the experiment;
+``omega-star``: a state does not resolve its window).
 """
 
 import argparse
@@ -38,6 +39,19 @@ def _positive(kind, name):
             raise argparse.ArgumentTypeError(f"{name} must be a positive {kind.__name__}, got {text!r}")
         return v
     return parse
+
+
+def _scale(text):
+    if text in ("crossover", "half-plateau"):
+        return text
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"scale must be crossover, half-plateau or a positive "
+                                         f"number, got {text!r}")
+    return v
 
 
 def packing_filename(n, mu, pressure, seed):
@@ -343,7 +357,7 @@ def _group_modes(modes):
 def _cmd_omega_star(args):
     from .dos import density_of_states
     from .io import check_output_dir
-    from .omega_star import Spectrum, omega_star, window_scan
+    from .collapse import Spectrum, UnresolvedStateError, omega_star, window_scan
     from .plotting import plot_collapse, plot_window_scan, save_figure
 
     args.accept_modes = True
@@ -356,9 +370,13 @@ def _cmd_omega_star(args):
         raise ValueError(f"omega-star needs at least two states (groups of files by mu and p), "
                          f"got {len(groups)}")
     states = [Spectrum.from_dos(density_of_states(g), label) for g, label in zip(groups, labels)]
-    scale = args.scale if args.scale in ("crossover", "half-plateau") else _positive(float, "scale")(args.scale)
-    res = omega_star(states, window=tuple(args.window), reference=args.reference, scale=scale,
-                     offset=args.offset, n_bootstrap=args.bootstrap, seed=args.seed)
+    scale = args.scale
+    try:
+        res = omega_star(states, window=tuple(args.window), reference=args.reference, scale=scale,
+                         offset=args.offset, n_bootstrap=args.bootstrap, seed=args.seed)
+    except UnresolvedStateError as e:
+        print(f"fricjam omega-star: {e}", file=sys.stderr)
+        return 4
     out = res.summary()
     for row, g in zip(out["states"], groups):
         row.update({"mu": g[0].meta["mu"], "pressure_target": g[0].meta["pressure_target"],
@@ -592,7 +610,7 @@ def build_parser():
                     metavar=("X1", "X2"), help="overlap window in omega/omega* (default 1 3)")
     om.add_argument("--reference", type=int, default=None,
                     help="index of the reference state (default: the best-resolved one)")
-    om.add_argument("--scale", default="crossover",
+    om.add_argument("--scale", type=_scale, default="crossover",
                     help="absolute scale: crossover (default), half-plateau, or a number (omega* "
                     "of the reference)")
     om.add_argument("--offset", action="store_true", help="fit a free vertical offset per state")

@@ -156,13 +156,25 @@ def fit_offset_power_law(x, y, yerr=None, offset=None):
     def model(xx, y0, a, beta):
         return y0 + a * xx**beta
 
+    import warnings
+
+    from scipy.optimize import OptimizeWarning
+
     try:
-        params, cov = curve_fit(model, x, y, p0=p0, sigma=yerr, absolute_sigma=yerr is not None,
-                                maxfev=20000)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", OptimizeWarning)  # inf covariance: reported below
+            params, cov = curve_fit(model, x, y, p0=p0, sigma=yerr, absolute_sigma=yerr is not None,
+                                    maxfev=20000)
     except RuntimeError as e:
         raise ValueError(f"the offset power-law fit did not converge: {e}") from None
-    resid = (y - model(x, *params)) / (1.0 if yerr is None else yerr)
     err = np.sqrt(np.diag(cov))
+    if not np.all(np.isfinite(err)):
+        raise ValueError("the offset power-law fit is degenerate (singular covariance): the data do "
+                         "not determine y0, A and beta")
+    if params[1] <= 0:
+        raise ValueError(f"the fitted prefactor A = {params[1]:.3g} is not positive: the data do not "
+                         "follow y0 + A x^beta with A > 0")
+    resid = (y - model(x, *params)) / (1.0 if yerr is None else yerr)
     return PowerLaw(exponent=float(params[2]), exponent_error=float(err[2]),
                     prefactor=float(params[1]), prefactor_error=float(err[1]),
                     offset=float(params[0]), offset_error=float(err[0]), covariance=cov,

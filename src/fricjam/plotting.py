@@ -63,12 +63,15 @@ def plot_collapse(result, states, ax=None):
 
     Parameters
     ----------
-    result : fricjam.omega_star.OmegaStar
+    result : fricjam.collapse.OmegaStar
     states : sequence
-        The states ``result`` was fitted on (anything :func:`fricjam.omega_star.omega_star` takes).
+        The states ``result`` was fitted on (anything :func:`fricjam.collapse.omega_star` takes).
     """
-    from .omega_star import as_spectrum
+    from .collapse import as_spectrum
 
+    states = list(states)
+    if len(states) != len(result.labels):
+        raise ValueError(f"{len(states)} states for a result of {len(result.labels)}")
     ax = _axes(ax)
     for sp, w, b, label in zip(map(as_spectrum, states), result.omega_star, result.offset,
                                result.labels):
@@ -83,20 +86,20 @@ def plot_collapse(result, states, ax=None):
     return ax
 
 
-def plot_window_scan(overlaps, omega_star, labels, ax=None):
+def plot_window_scan(overlaps, omega_star, labels, ax=None, lower=1.0):
     """omega* of each state against the upper edge of the overlap window (the seed paper's Fig. 2a).
 
     Parameters
     ----------
     overlaps : ndarray, shape (W,)
     omega_star : ndarray, shape (S, W)
-        From :func:`fricjam.omega_star.window_scan`.
+        From :func:`fricjam.collapse.window_scan`.
     labels : sequence of str
     """
     ax = _axes(ax)
     for row, label in zip(omega_star, labels):
         ax.semilogy(overlaps, row, "o-", ms=3, label=label)
-    ax.set_xlabel(r"$\omega_{\rm overlap}$ (window $1 < \omega/\omega^* < \omega_{\rm overlap}$)")
+    ax.set_xlabel(rf"$\omega_{{\rm overlap}}$ (window ${lower:g} < \omega/\omega^* < \omega_{{\rm overlap}}$)")
     ax.set_ylabel(r"$\omega^*$")
     ax.legend(frameon=False, fontsize="small")
     return ax

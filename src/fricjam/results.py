@@ -60,7 +60,7 @@ def collect(root):
 
     from .dos import density_of_states
     from .io import atomic_write, load_modes
-    from .omega_star import Spectrum, UnresolvedStateError, omega_star, window_scan
+    from .collapse import Spectrum, UnresolvedStateError, omega_star, window_scan
 
     root = Path(root)
     spec = root / "study.json"
@@ -138,7 +138,8 @@ def collect(root):
             sub = table[(table["mu"] == mu) & (table["pressure_target"] == p) & (table["status"] == "ok")]
             om_rows.append({"mu": mu, "pressure_target": p, "family": "frictionless" if mu == "0"
                             else "frictional", "omega_star": res.omega_star[pos],
-                            "error": res.error[pos], "bootstrap": res.bootstrap[pos],
+                            "error": res.error[pos], "fit_error": res.fit_error[pos],
+                            "bootstrap": res.bootstrap[pos],
                             "systematic": res.systematic[pos], "offset": res.offset[pos],
                             "reference": pos == res.reference, "crossover": res.alternatives["crossover"][pos],
                             "half_plateau": res.alternatives["half_plateau"][pos],
@@ -208,7 +209,9 @@ def _fits(table, omega_table, study):
 
 
 def _errors(w):
-    e = w["error"].values.astype(float)
+    """Errors of omega* for fits across states: the ratio errors (without the scale noise common
+    to all states); 5% where none could be estimated (one packing per state)."""
+    e = w["fit_error"].values.astype(float)
     return np.where(np.isfinite(e) & (e > 0), e, 0.05 * w["omega_star"].values)
 
 

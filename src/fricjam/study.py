@@ -209,7 +209,7 @@ def run_task(task, root):
     """Run one task into the study directory ``root`` (idempotent); returns its summary row."""
     from .contact import ContactLaw
     from .elasticity import FloppyNetworkError, elastic_moduli
-    from .io import atomic_write, load_packing, save_modes
+    from .io import load_packing, save_modes
     from .modes import vibrational_modes
     from .protocol import Protocol, Tolerances, prepare
 
