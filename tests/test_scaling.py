@@ -7,7 +7,8 @@ import pytest
 
 from fricjam import cli
 from fricjam.fits import fit_offset_power_law, fit_power_law
-from fricjam.collapse import Spectrum, _crossover, crossover_fit, omega_star, window_scan
+from fricjam.collapse import (Spectrum, UnresolvedStateError, _crossover, crossover_fit, omega_star,
+                              window_scan)
 
 # synthetic spectra: I(w) = D w* (x - 1 + e^-x), x = w / w*, up to W_C (a plateau of the same
 # height D for every state, so the collapse is exact), the rest spread uniformly over [W_C, W_C + 2]
@@ -59,21 +60,24 @@ def test_offset_absorbs_different_plateau_heights():
     w = np.geomspace(1e-4, W_C, 6000)
     curves = [Spectrum.from_curve(w, h * D_PL * s * _crossover(w / s), label=str(s))
               for s, h in zip((0.1, 0.3, 1.0), (0.7, 1.0, 1.4))]
-    plain = omega_star(curves, n_bootstrap=0)
     shifted = omega_star(curves, n_bootstrap=0, offset=True)
     truth = np.array([0.1, 0.3, 1.0]) / [0.1, 0.3, 1.0][shifted.reference]
     np.testing.assert_allclose(shifted.ratio, truth, rtol=1e-4)
-    assert np.max(np.abs(plain.ratio / truth - 1)) > 0.05  # without the offset it is biased
+    try:  # without the offset the collapse is biased, or fails outright
+        plain = omega_star(curves, n_bootstrap=0)
+        assert np.max(np.abs(plain.ratio / truth - 1)) > 0.05
+    except UnresolvedStateError:
+        pass
     np.testing.assert_allclose(np.exp(shifted.offset), np.array([0.7, 1.0, 1.4]) / [0.7, 1.0, 1.4][shifted.reference], rtol=1e-3)
 
 
 def test_ratios_recovered_with_finite_sample_noise():
-    """Two decades of omega* at a realistic size (20 packings of 3000 modes): every ratio within
-    3 of its bootstrap errors.  The statistical error is ~1.2 / sqrt(N(omega < omega*)) (the
+    """Two decades of omega* at a realistic size (20 packings of 6000 modes, ~90 modes below the
+    smallest omega*): every ratio within 3 of its bootstrap errors.  The statistical error is ~1.2 / sqrt(N(omega < omega*)) (the
     pooled count below the window enters I directly), so 2% needs many modes: with >= 3.5e4
     pooled modes below omega* (error ~0.6%), the ratios are recovered within 2%."""
     truth = TWO_DECADES
-    sts = states(truth, 3000, seed=3)
+    sts = states(truth, 6000, seed=3)
     res = omega_star(sts, n_bootstrap=100, seed=1)
     ratio = res.ratio / (truth / truth[res.reference]) - 1
     sigma = res.ratio_error / res.ratio
@@ -105,7 +109,8 @@ def test_error_bars_cover_the_truth():
 
 def test_frequency_window_partial_spectra_and_half_plateau():
     curves = [exact(w) for w in (0.1, 0.3, 1.0)]
-    fixed = omega_star(curves, window=(0.3, 0.9), window_units="frequency", n_bootstrap=0)
+    # a fixed frequency window that holds every state's crossover (where the shape is)
+    fixed = omega_star(curves, window=(0.15, 0.6), window_units="frequency", n_bootstrap=0)
     np.testing.assert_allclose(fixed.ratio, np.array([0.1, 0.3, 1.0]) / [0.1, 0.3, 1.0][fixed.reference],
                                rtol=1e-5)
     # a partial spectrum (the lowest modes only) gives the same omega* as the whole one
@@ -142,16 +147,16 @@ def test_window_scan_and_degenerate_input():
     with pytest.raises(ValueError, match="0 < x1 < x2"):
         omega_star(sts, window=(3, 1))
     few = Spectrum.from_frequencies([np.sort(sample(0.05, 300, np.random.default_rng(0)))], label="few")
-    with pytest.raises(ValueError, match="'few': only \\d+ modes below the window"):
+    with pytest.raises(ValueError, match="'few': at its crossover estimate .* fewer than 50 modes"):
         omega_star([few, states([1.0], 3000)[0]], n_bootstrap=0)
-    with pytest.raises(ValueError, match="at least 10 are needed"):
+    with pytest.raises(ValueError, match="at least 50 are needed"):
         Spectrum.from_frequencies([np.ones(5)], label="tiny")
     with pytest.raises(ValueError, match="above its exact range"):
         omega_star([exact(w) for w in (0.1, 3.0)], n_bootstrap=0)
     with pytest.raises(TypeError, match="Spectrum.from_frequencies"):
         omega_star([np.ones(10), np.ones(10)])
     with pytest.raises(ValueError, match="too few modes"):
-        crossover_fit(Spectrum.from_frequencies([np.linspace(1, 2, 12)]))
+        crossover_fit(Spectrum.from_frequencies([np.linspace(1, 2, 60)], n_modes=[6000]))
 
 
 # -- power laws -------------------------------------------------------------------------------
@@ -216,24 +221,43 @@ def test_power_law_bad_input():
         Spectrum.from_frequencies([np.linspace(0.1, 1, 20)], n_modes=[10])
 
 
-def test_omega_star_command(tmp_path, capsys, frictional_packing, frictionless_packing):
-    files = [frictional_packing.save(tmp_path / "a.h5"), frictionless_packing.save(tmp_path / "b.h5")]
-    modes = tmp_path / "m.h5"
-    assert cli.main(["modes", *map(str, files), "--out", str(modes), "--quiet", "--friction", "on"]) == 0
-    capsys.readouterr()
+def test_omega_star_command(tmp_path, capsys, frictional_packing):
+    from fricjam.io import save_modes
+    from fricjam.modes import Modes
+
+    rng = np.random.default_rng(12)
+    files = []
+    for w_star, p in ((0.2, 1e-3), (0.6, 1e-2)):
+        modes = []
+        for r in range(4):
+            w = np.sort(sample(w_star, 4000, rng)) * p ** (1 / 6)  # stored unscaled
+            lam = np.concatenate([[0.0, 0.0], w**2])
+            modes.append(Modes(eigenvalues=lam, imag=np.zeros_like(lam), n_dof=len(lam), complete=True,
+                               norm=1.0, meta={"mu": 0.5, "pressure": p, "pressure_target": p,
+                                               "variant": "leiden", "friction": "packing",
+                                               "mobilized": "stick", "network": {"z": 3.5, "delta_z": 0.5}}))
+        files.append(save_modes(modes, tmp_path / f"m{p}.h5"))
     png = tmp_path / "collapse.png"
-    code = cli.main(["omega-star", str(modes), "--json", "--plot", str(png), "--scan-plot",
-                     str(tmp_path / "scan.png")])
+    code = cli.main(["omega-star", *map(str, files), "--json", "--plot", str(png), "--scan-plot",
+                     str(tmp_path / "scan.png"), "--bootstrap", "50"])
     out = json.loads(capsys.readouterr().out)
     assert code == 0
-    assert [s["n_packings"] for s in out["states"]] == [1, 1]
-    assert sum(s["reference"] for s in out["states"]) == 1
-    assert all(s["omega_star"] > 0 and s["bootstrap"] is None for s in out["states"])  # 1 packing
+    assert [s["n_packings"] for s in out["states"]] == [4, 4]
+    ratio = out["states"][0]["omega_star"] / out["states"][1]["omega_star"]
+    assert ratio == pytest.approx(1 / 3, rel=0.1)
+    assert all(s["bootstrap"] > 0 for s in out["states"])
     assert png.stat().st_size > 1000 and len(out["window_scan"]["overlaps"]) == 12
-    code = cli.main(["omega-star", str(modes), "--window", "3", "1"])
+    code = cli.main(["omega-star", *map(str, files), "--window", "3", "1"])
     assert code == 2 and "0 < x1 < x2" in capsys.readouterr().err
-    single = tmp_path / "one.h5"
-    assert cli.main(["modes", str(files[0]), "--out", str(single), "--quiet"]) == 0
-    capsys.readouterr()
-    assert cli.main(["omega-star", str(single)]) == 2
+    with pytest.raises(SystemExit):
+        cli.main(["omega-star", *map(str, files), "--scale", "wide"])
+    assert "scale must be" in capsys.readouterr().err
+    assert cli.main(["omega-star", str(files[0])]) == 2
     assert "at least two states" in capsys.readouterr().err
+    # one 64-grain packing per state does not resolve the window: exit 4, naming the state
+    single = tmp_path / "one.h5"
+    assert cli.main(["modes", str(frictional_packing.save(tmp_path / "a.h5")), "--out", str(single),
+                     "--quiet"]) == 0
+    capsys.readouterr()
+    assert cli.main(["omega-star", str(single), str(files[0])]) == 4
+    assert "modes" in capsys.readouterr().err

@@ -21,9 +21,14 @@ indistinguishable from PCHIP; a user-given curve is tabulated the same way (log-
 Absolute scale (``scale``): omega* is defined up to one overall constant.  By default omega*_r of
 the reference is the ``omega*`` of a fit of its I to ``D_pl omega* [x - 1 + exp(-x)]``
 (:func:`crossover_fit`: least squares in ln I weighted by the ECDF's inverse variance
-I N / (1 - I), on the modes with I <= 0.2); ``"half-plateau"`` takes the frequency below which D
+I N / (1 - I), on the modes with I <= 0.5); ``"half-plateau"`` takes the frequency below which D
 stays under half the fitted plateau (ln 2 omega* for the crossover form); a number fixes
-omega*_r.  The reference is by default the best-resolved state (most modes inside its window).
+omega*_r.  The reference is by default the state with the best-resolved shoulder: among the
+states whose crossover fit lies inside their data and whose window ends in the lower half of
+their modes (I(x2 omega*) <= 1/2, below the non-universal band at high frequency), the one with
+the most modes below omega*.  Each state's ``a`` is searched over every value that keeps its
+window inside its data (coarse scan, then bounded Brent), so a poor initial estimate cannot
+trap it.
 
 Errors, for each state:
 
@@ -39,7 +44,8 @@ Errors, for each state:
 * ``curvature``: the change of ln omega* that doubles E_k at its minimum, as a check.
 
 The statistical error is about 1.2 / sqrt(N(omega < omega*)) in ln omega* (the pooled count
-below the window enters I directly): 2% needs ~4000 pooled modes below omega*, 1% ~15000.
+below the window enters I directly): a 2% error needs ~4000 pooled modes below omega*, 1%
+~15000.  A state needs at least :data:`MIN_MODES` = 50 (~17%) to be fitted at all.
 Alternative definitions are reported beside: the crossover fit, the half-plateau frequency and
 the frequency where I reaches a small level (default 0.01).
 """
@@ -55,10 +61,10 @@ from .dos import DensityOfStates
 WINDOW = (1.0, 3.0)
 #: the systematic windows, as factors of the window's edges
 SYSTEMATIC_SCALES = ((0.7, 2.0 / 3.0), (1.5, 4.0 / 3.0))
-#: fewest pooled modes a state must have below the lower window edge
-MIN_MODES = 10
-#: crossover fits use the modes with I <= this
-CROSSOVER_MAX = 0.2
+#: fewest pooled modes a state must have below the lower window edge (~17% statistical error)
+MIN_MODES = 50
+#: crossover fits use the modes with I <= this (the plateau of frictional spectra reaches I ~ 0.5)
+CROSSOVER_MAX = 0.5
 WINDOW_UNITS = ("x", "frequency")
 _GRID = 4000
 _POINTS = 50
@@ -189,13 +195,17 @@ def _crossover(x):
     return out
 
 
-def _minimise(error, lo, hi, points):
-    """Global minimum of a 1-D function: a coarse scan, then bounded Brent around the best."""
+def _minimise(error, lo, hi, points, edge=None):
+    """Global minimum of a 1-D function on [lo, hi]: a coarse scan, then bounded Brent around
+    the best point.  With ``edge`` (a list), appends whether the minimum sits on a bound."""
     trial = np.linspace(lo, hi, points)
     best = trial[int(np.argmin([error(a) for a in trial]))]
     step = trial[1] - trial[0]
-    return float(minimize_scalar(error, bounds=(best - step, best + step), method="bounded",
-                                 options={"xatol": 1e-8}).x)
+    a = float(minimize_scalar(error, bounds=(max(best - step, lo), min(best + step, hi)),
+                              method="bounded", options={"xatol": 1e-8}).x)
+    if edge is not None:
+        edge.append(min(a - lo, hi - a) < 1e-3 * step)
+    return a
 
 
 def crossover_fit(spectrum, weights=None, max_idos=CROSSOVER_MAX):
@@ -211,7 +221,8 @@ def crossover_fit(spectrum, weights=None, max_idos=CROSSOVER_MAX):
     i = np.exp(ln_i)
     low = 1e-12 if spectrum.curve else MIN_MODES / (spectrum._weights(weights) @ spectrum.n_modes)
     use = (i >= low) & (i <= max_idos) & (spectrum.ln_grid <= math.log(spectrum.top))
-    if use.sum() < 10:
+    n = math.inf if spectrum.curve else spectrum._weights(weights) @ spectrum.n_modes
+    if use.sum() < 10 or (np.ptp(i[use]) * n < MIN_MODES if use.any() else True):
         raise UnresolvedStateError(spectrum.label, f"state {spectrum.label!r}: too few modes with "
                                    f"I <= {max_idos} for a crossover fit")
     lw, li = spectrum.ln_grid[use], ln_i[use]
@@ -229,6 +240,13 @@ def crossover_fit(spectrum, weights=None, max_idos=CROSSOVER_MAX):
 
     ln_w = _minimise(error, lw[0] - 2.0, lw[-1] + 2.0, 41)
     return math.exp(ln_w), math.exp(float(residual(ln_w)[1]))
+
+
+def _interior(spectrum, omega_star, max_idos=CROSSOVER_MAX):
+    """True if a crossover fit's omega* lies inside the frequencies it was fitted on."""
+    i = spectrum.idos()
+    inside = spectrum.ln_grid[(i > 0) & (i <= max_idos)]
+    return len(inside) > 0 and inside[0] < math.log(omega_star) < inside[-1]
 
 
 def half_plateau(spectrum, plateau, omega_star=None, weights=None, width=0.1, min_modes=400):
@@ -272,9 +290,9 @@ def idos_level(spectrum, level=0.01, weights=None):
 class _Setup:
     """What every refit of one collapse shares: window, units, offset, initial estimates."""
 
-    def __init__(self, spectra, window, units, offset, guesses):
+    def __init__(self, spectra, window, units, offset, guesses, interior):
         self.spectra, self.window, self.units, self.offset = spectra, window, units, offset
-        self.guesses = guesses
+        self.guesses, self.interior = guesses, interior
         self.u = np.linspace(math.log(window[0]), math.log(window[1]), _POINTS)
 
     def error_function(self, k, table, ref_table, ref, a_ref):
@@ -318,14 +336,47 @@ class _Setup:
             if k == reference:
                 continue
             error, diff = self.error_function(k, tables[k], tables[reference], reference, a_ref)
-            guess = self.guesses[k] + a_ref - self.guesses[reference]
-            a[k] = _minimise(error, guess - _SPAN, guess + _SPAN, 121)
+            lo, hi = self.search_range(k, a_ref, reference)
+            edge = []
+            a[k] = _minimise(error, lo, hi, 161, edge)
+            if self.units == "x" and edge[0]:
+                sp = self.spectra[k]
+                raise UnresolvedStateError(sp.label, f"state {sp.label!r}: the collapse runs to the "
+                                           f"edge of its data (omega* = {math.exp(a[k]):.4g} would "
+                                           f"put fewer than {MIN_MODES} modes below the window "
+                                           "or the window past its top mode): pool more packings "
+                                           "or use another window")
             b[k] = float(np.mean(diff(a[k]))) if self.offset else 0.0
             h = 1e-3
             e0 = error(a[k])
             curv = (error(a[k] + h) - 2 * e0 + error(a[k] - h)) / h**2
             width[k] = math.sqrt(2 * e0 / curv) if curv > 0 and e0 > 0 else 0.0
         return np.exp(a), b, width
+
+    def search_range(self, k, a_ref, reference):
+        """The a to search for state k: +-3 around its initial estimate if its crossover fit is
+        inside its data (else everywhere), and (window in x) only where the window keeps at
+        least MIN_MODES modes below it and stays below the top mode."""
+        sp = self.spectra[k]
+        guess = self.guesses[k] + a_ref - self.guesses[reference]
+        if self.units == "frequency":
+            return guess - _SPAN, guess + _SPAN
+        counts = sp.idos() * (1e12 if sp.curve else sp.n_modes.sum())
+        first = sp.ln_grid[np.searchsorted(counts, MIN_MODES)] if counts[-1] >= MIN_MODES else sp.ln_grid[-1]
+        lo, hi = first - math.log(self.window[0]), math.log(sp.top / self.window[1])
+        if self.interior[k] and self.interior[reference]:
+            if not lo - 1.0 <= guess <= hi + 1.0:  # (crossover estimates are biased by ~e)
+                raise UnresolvedStateError(sp.label, f"state {sp.label!r}: at its crossover "
+                                           f"estimate omega* ~ {math.exp(guess):.4g} the window "
+                                           f"has fewer than {MIN_MODES} modes below it or passes "
+                                           "its top mode: pool more packings or use another window")
+            # a free offset is nearly degenerate with the shift: stay close to the estimate
+            span = 1.0 if self.offset else _SPAN
+            lo, hi = max(lo, guess - span), min(hi, guess + span)
+        if not lo < hi:
+            raise UnresolvedStateError(sp.label, f"state {sp.label!r}: no omega* keeps the window "
+                                       f"[{self.window[0]:g}, {self.window[1]:g}] omega* inside its data")
+        return lo, hi
 
     def resolved(self, omega):
         """Per state, None if its window is inside its data, else the reason."""
@@ -450,18 +501,19 @@ def _prepare(spectra, window, units, offset, reference):
     """Initial estimates, the best-resolved order of the states, and the reference."""
     s = len(spectra)
     cross, plateau = np.array([crossover_fit(sp) for sp in spectra]).T
-    setup = _Setup(spectra, window, units, offset, np.log(cross))
-    # best resolved: most pooled modes inside the window (a curve counts as infinitely many;
-    # curves among themselves by the fraction of modes inside)
-    edges = [(window[0] * c, window[1] * c) if units == "x" else window for c in cross]
-    share = np.array([np.interp(np.log(e), sp.ln_grid, sp.idos()) @ [-1, 1]
-                      for sp, e in zip(spectra, edges)])
-    count = np.array([np.inf if sp.curve else share[k] * sp.n_modes.sum()
+    # the best-resolved shoulder (module docstring); a curve counts as infinitely many modes
+    below = np.array([np.interp(math.log(c), sp.ln_grid, sp.idos()) for sp, c in zip(spectra, cross)])
+    top = np.array([np.interp(math.log(window[1] * c), sp.ln_grid, sp.idos()) if units == "x"
+                    else 0.0 for sp, c in zip(spectra, cross)])
+    interior = np.array([_interior(sp, c) for sp, c in zip(spectra, cross)])
+    usable = interior & (top <= 0.5)
+    count = np.array([np.inf if sp.curve else below[k] * sp.n_modes.sum()
                       for k, sp in enumerate(spectra)])
-    order = np.lexsort((-share, -count))
+    order = np.lexsort((-below, -count, ~usable))
     ref = int(order[0]) if reference is None else int(reference)
     if not 0 <= ref < s:
         raise ValueError(f"reference must be an index in [0, {s}), got {reference!r}")
+    setup = _Setup(spectra, window, units, offset, np.log(cross), interior)
     return setup, cross, plateau, order, ref
 
 
@@ -538,7 +590,7 @@ def omega_star(states, *, window=WINDOW, window_units="x", reference=None, scale
         variants = []
         for f1, f2 in SYSTEMATIC_SCALES:
             alt = _Setup(spectra, (window[0] * f1, window[1] * f2), window_units, offset,
-                         setup.guesses)
+                         setup.guesses, setup.interior)
             variants.append(_maybe(alt.checked, ref, scale, size=s))
         other = int(order[1]) if order[0] == ref else int(order[0])
         variants.append(_maybe(setup.checked, other, scale, size=s))
@@ -576,7 +628,7 @@ def window_scan(states, overlaps=None, *, lower=WINDOW[0], reference=None, scale
     setup, _, _, _, ref = _prepare(spectra, (lower, float(overlaps[0])), "x", offset, reference)
     out = np.full((len(spectra), len(overlaps)), np.nan)
     for j, x2 in enumerate(overlaps):
-        scan = _Setup(spectra, (lower, float(x2)), "x", offset, setup.guesses)
+        scan = _Setup(spectra, (lower, float(x2)), "x", offset, setup.guesses, setup.interior)
         out[:, j] = _maybe(scan.checked, ref, scale, size=len(spectra))
     return overlaps, out
 

@@ -29,6 +29,9 @@ import numpy as np
 BIN_WIDTH = 0.05
 IDOS_GRID = np.geomspace(1e-3, 20.0, 400)
 OVERLAPS = np.geomspace(1.5, 8.0, 10)
+_OMEGA_COLUMNS = ["mu", "pressure_target", "family", "omega_star", "error", "fit_error", "bootstrap",
+                  "systematic", "offset", "reference", "crossover", "half_plateau", "z", "delta_z",
+                  "n_packings"]
 
 
 @dataclass
@@ -112,7 +115,7 @@ def collect(root):
     left_out, om_rows = [], []
     families = [[k for k, key in enumerate(keys) if key[0] == "0"],
                 [k for k, key in enumerate(keys) if key[0] != "0"]]
-    offset = len({k[0] for k in keys if k[0] != "0"}) > 1
+    offset = False  # the paper collapses along the diagonal only; a free offset is degenerate with it
     for family in families:
         live = list(family)
         res = None
@@ -145,7 +148,7 @@ def collect(root):
                             "half_plateau": res.alternatives["half_plateau"][pos],
                             "z": sub["z"].mean(), "delta_z": sub["delta_z"].mean(),
                             "n_packings": len(sub)})
-    omega_table = pd.DataFrame(om_rows)
+    omega_table = pd.DataFrame(om_rows, columns=list(om_rows[0]) if om_rows else _OMEGA_COLUMNS)
     coords = {"mu": list(mus), "pressure": list(ps)}
     ds = xr.Dataset(
         {"dos": (("mu", "pressure", "omega"), dos), "idos": (("mu", "pressure", "omega_grid"), idos),

@@ -38,8 +38,8 @@ from . import __version__
 
 #: the built-in presets (``quick``: the README's main job; ``paper``: the seed paper's scale)
 PRESETS = {
-    "quick": {"name": "quick", "n": 256, "mu": [0, "0+", 0.1, 1, "inf"],
-              "pressure": [1e-4, 1e-3, 1e-2, 3e-2], "realizations": 4, "seed": 0},
+    "quick": {"name": "quick", "n": 512, "mu": [0, "0+", 0.1, 1, "inf"],
+              "pressure": [1e-5, 1e-4, 1e-3, 1e-2, 3e-2], "realizations": 8, "seed": 0},
     "paper": {"name": "paper", "n": 1000, "mu": [0, "0+", 0.01, 0.1, 0.3, 1, 10, "inf"],
               "pressure": [5e-6, 2e-5, 1e-4, 5e-4, 2e-3, 1e-2, 3e-2], "realizations": 20,
               "seed": 0},
