@@ -23,6 +23,7 @@ from .dos import DensityOfStates, density_of_states  # noqa: E402
 from .dynamical import DynamicalMatrix, dynamical_matrix  # noqa: E402
 from .elasticity import FloppyNetworkError, Moduli, elastic_moduli  # noqa: E402
 from .fits import PowerLaw, fit_offset_power_law, fit_power_law  # noqa: E402
+from .interchange import read_lammps, read_xyz, write_gsd, write_lammps, write_xyz  # noqa: E402
 from .io import load_modes, load_packing, save_modes, save_packing  # noqa: E402
 from .modes import Modes, vibrational_modes  # noqa: E402
 from .network import Network, contact_network  # noqa: E402
@@ -35,7 +36,8 @@ __all__ = ["ContactLaw", "Convergence", "DensityOfStates", "DynamicalMatrix", "E
            "FloppyNetworkError", "Modes", "Moduli", "Network", "OmegaStar", "Packing", "PowerLaw",
            "Protocol", "Spectrum", "StrainResponse", "Tolerances", "contact_network",
            "density_of_states", "dynamical_matrix", "elastic_moduli", "fit_offset_power_law",
-           "fit_power_law", "load_modes", "load_packing", "omega_star", "prepare", "save_modes",
-           "save_packing", "strain_experiment", "vibrational_modes", "window_scan", "__version__"]
+           "fit_power_law", "load_modes", "load_packing", "omega_star", "prepare", "read_lammps",
+           "read_xyz", "save_modes", "save_packing", "strain_experiment", "vibrational_modes",
+           "window_scan", "write_gsd", "write_lammps", "write_xyz", "__version__"]
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())

@@ -1,5 +1,5 @@
 """Command-line interface: ``fricjam pack``, ``info``, ``modes``, ``dos``, ``moduli``, ``strain``,
-``omega-star``, ``study run|status|collect``, ``figures``, ``report``.
+``omega-star``, ``study run|status|collect``, ``figures``, ``report``, ``export``, ``import``.
 
 Exit codes: 0 success; 2 bad input (nothing written); 3 a packing did not converge (it is still
 written, flagged ``converged = False``); 4 the result is not defined or not valid (``moduli``: a
@@ -493,6 +493,48 @@ def _cmd_report(args):
     return 0
 
 
+def _cmd_export(args):
+    from .interchange import write_gsd, write_lammps, write_xyz
+    from .io import check_output_dir, load_packing
+
+    pk = load_packing(args.file)
+    stem = Path(args.file).with_suffix("")
+    out = Path(args.out) if args.out else stem.with_suffix({"gsd": ".gsd", "xyz": ".xyz",
+                                                             "lammps": ""}[args.to])
+    check_output_dir(out)
+    if args.to == "gsd":
+        paths = [write_gsd(pk, out)]
+    elif args.to == "xyz":
+        paths = [write_xyz(pk, out)]
+    else:
+        paths = list(write_lammps(pk, out))
+    for p in paths:
+        print(f"wrote {p}")
+    return 0
+
+
+def _cmd_import(args):
+    from .contact import ContactLaw
+    from .interchange import packing_from_geometry, read_lammps, read_xyz
+    from .io import check_output_dir
+
+    if (args.xyz is None) == (args.lammps is None):
+        raise ValueError("give --xyz FILE or --lammps ATOMS PAIRS")
+    check_output_dir(args.out)
+    law = ContactLaw(mu=args.mu)
+    if args.xyz:
+        if law.frictional:
+            raise ValueError("an XYZ file carries no tangential forces: import it with --mu 0")
+        pk = packing_from_geometry(*read_xyz(args.xyz), law=law, source=f"XYZ {Path(args.xyz).name}")
+    else:
+        pk = read_lammps(*args.lammps, law=law)
+    pk.save(args.out)
+    c = pk.convergence
+    print(f"wrote {args.out}: N={pk.n} contacts={len(pk.f_n)} p={pk.pressure:.6g} "
+          f"force residual {c.force_residual:.1e} ({c.reason})")
+    return 0
+
+
 def _add_analysis_options(parser, modes=True):
     from .dynamical import MOBILIZED, VARIANTS
     from .modes import DEFAULT_K, DENSE_MAX_DOF
@@ -656,6 +698,25 @@ def build_parser():
     rp.add_argument("root", help="study directory")
     rp.add_argument("--out", default=None, help="output file (default STUDY/report.html)")
     rp.set_defaults(func=_cmd_report)
+
+    ex = sub.add_parser("export", help="write a packing as GSD, extended XYZ or LAMMPS files",
+                        description="GSD (OVITO: diameters, contact network as bonds with f_n, f_t, "
+                        "overlap, mobilized), extended XYZ (exact float64), or a LAMMPS data file "
+                        "and input with the equivalent pair_style granular law.")
+    ex.add_argument("file", help="packing HDF5 file")
+    ex.add_argument("--to", choices=("gsd", "xyz", "lammps"), required=True, help="target format")
+    ex.add_argument("--out", default=None, help="output path (LAMMPS: prefix of .data and .in)")
+    ex.set_defaults(func=_cmd_export)
+    im = sub.add_parser("import", help="read extended XYZ or LAMMPS dumps into a packing file",
+                        description="Build a packing file from extended XYZ positions and radii "
+                        "(frictionless) or from a LAMMPS atom dump plus the contact-force dump of "
+                        "the input that 'fricjam export --to lammps' writes.")
+    im.add_argument("--xyz", default=None, help="extended XYZ file")
+    im.add_argument("--lammps", nargs=2, default=None, metavar=("ATOMS", "PAIRS"),
+                    help="LAMMPS atom dump (id radius x y) and contact dump")
+    im.add_argument("--mu", type=_mu, default=0.0, help="friction coefficient of the law (default 0)")
+    im.add_argument("--out", required=True, help="packing HDF5 file to write")
+    im.set_defaults(func=_cmd_import)
     return p
 
 
