@@ -122,12 +122,31 @@ def test_malformed_files_name_file_and_line(tmp_path, frictional_packing):
     pairs.write_text("garbage\n")
     with pytest.raises(ValueError, match="not a LAMMPS pair/local dump"):
         read_lammps(atoms, pairs)
+    bad = tmp_path / "bad.xyz"
+    for header, needle in (('Lattice="1 2 x" Properties=pos:R:3', "Lattice must be 9 numbers"),
+                           ('Lattice="1 0 0 0 1 0 0 0 1" Properties=pos:R:x', "width of 'pos'"),
+                           ('Lattice="1 0 0 0 1 0 0 0 1 Properties=pos:R:3', "line 2: No closing quotation")):
+        bad.write_text(f"1\n{header}\nG 0 0 0 0.5\n")
+        with pytest.raises(ValueError, match=needle):
+            read_xyz(bad)
+    # dumped forces of another law are refused, naming the mismatch
+    atoms, pairs = write_dumps(frictional_packing, tmp_path / "y")
+    text = pairs.read_text().splitlines()
+    cols = text[10].split()
+    cols[2] = repr(2 * float(cols[2]))
+    text[10] = " ".join(cols)
+    pairs.write_text("\n".join(text) + "\n")
+    with pytest.raises(ValueError, match="differ from fricjam's Hertz law"):
+        read_lammps(atoms, pairs, law=frictional_packing.law)
 
 
 def test_export_and_import_commands(tmp_path, capsys, frictionless_packing):
     src = frictionless_packing.save(tmp_path / "p.h5")
     for fmt in ("gsd", "xyz", "lammps"):
         assert cli.main(["export", str(src), "--to", fmt, "--out", str(tmp_path / f"out_{fmt}")]) == 0
+    dotted = frictionless_packing.save(tmp_path / "n64_mu0.3_p0.01.h5")
+    assert cli.main(["export", str(dotted), "--to", "lammps"]) == 0
+    assert (tmp_path / "n64_mu0.3_p0.01.data").exists() and (tmp_path / "n64_mu0.3_p0.01.in").exists()
     out = tmp_path / "back.h5"
     assert cli.main(["import", "--xyz", str(tmp_path / "out_xyz"), "--out", str(out)]) == 0
     back = fricjam.load_packing(out)
@@ -141,6 +160,33 @@ def _lmp():
     venv = Path(os.environ.get("LAMMPS_VENV", Path.home() / ".cache/fricjam-bench/lammps-venv"))
     exe = shutil.which("lmp") or (venv / "bin" / "lmp")
     return Path(exe) if Path(exe).exists() else None
+
+
+@pytest.mark.skipif(_lmp() is None, reason="no LAMMPS executable (lmp on PATH or in $LAMMPS_VENV)")
+def test_lammps_tangential_forces_import_with_the_right_signs(tmp_path, frictional_packing):
+    """After 50 LAMMPS steps of a frictional packing, the imported springs give LAMMPS's own
+    per-grain forces and torques."""
+    pk = frictional_packing
+    data, inp = write_lammps(pk, tmp_path / "x")
+    script = inp.read_text().replace("run 0\nwrite_dump all custom x.atoms.dump id radius x y",
+                                     "velocity all create 1e-6 1 dist gaussian\nrun 50\n"
+                                     "write_dump all custom x.atoms.dump id radius x y fx fy tqz")
+    inp.write_text(script)
+    lmp = _lmp()
+    env = {**os.environ, "LD_LIBRARY_PATH": str(lmp.parent.parent / "lib")}
+    subprocess.run([str(lmp), "-in", inp.name, "-log", "none", "-screen", "none"], cwd=tmp_path,
+                   env=env, check=True, timeout=120)
+    back = read_lammps(tmp_path / "x.atoms.dump", tmp_path / "x.pairs.dump", law=pk.law)
+    from fricjam.interchange import _read_dump
+
+    _, names, rows = _read_dump(tmp_path / "x.atoms.dump", "atom")
+    rows = rows[np.argsort(rows[:, 0])]
+    e = back.to_engine()
+    e.evaluate()
+    assert np.abs(back.f_t).max() > 1e-3 * back.f_n.mean()  # springs were loaded
+    scale = np.abs(rows[:, [names.index("fx"), names.index("fy")]]).max()
+    np.testing.assert_allclose(e.force, rows[:, [names.index("fx"), names.index("fy")]], atol=1e-12 * scale)
+    np.testing.assert_allclose(e.torque, rows[:, names.index("tqz")], atol=1e-12 * scale)
 
 
 @pytest.mark.skipif(_lmp() is None, reason="no LAMMPS executable (lmp on PATH or in $LAMMPS_VENV)")

@@ -19,7 +19,7 @@ from fricjam.study import load_study, run_study, status
 
 TINY = {"name": "tiny", "n": 64, "mu": [0, "0+", 1], "pressure": [1e-3, 1e-2], "realizations": 2,
         "seed": 1}
-VOLATILE = ("runtime", "runtime_packing")  # wall-clock columns: the only ones allowed to differ
+VOLATILE = ("runtime", "runtime_packing", "wall_packing")  # wall-clock columns: the only ones allowed to differ
 
 
 def rows(root):
@@ -68,16 +68,38 @@ def test_tiny_study_end_to_end(tiny, capsys):
     assert cli.main(["report", str(tiny)]) == 0
     page = (tiny / "report.html").read_text()
     assert page.count("<img") == len(FIGURES) and "z_J" in page and fricjam.__version__ in page
-    loaded = fricjam.results.load_results(tiny)
-    assert loaded.table.equals(res.table)
+    import pandas as pd
+    from matplotlib.image import imread
+
+    assert pd.read_parquet(tiny / "results.parquet").equals(res.table)
+    for name in ("fig1a", "fig3b", "fig4a"):  # drawn, not blank
+        img = imread(tiny / "figures" / f"{name}.png")
+        assert img[..., :3].std() > 0.05, name
     capsys.readouterr()
     assert cli.main(["study", "status", str(tiny), "--json"]) == 0
     s = json.loads(capsys.readouterr().out)
     assert s["tasks"] == 12 and all(r["done"] == 2 and r["pending"] == 0 for r in s["states"])
 
 
-def test_same_seed_same_study_and_rerun_skips(tiny, tmp_path):
+def test_rerun_skips_and_failures_are_reported(tiny, tmp_path, monkeypatch):
+    marker = next(tiny.glob("tasks/*/done"))
+    before = marker.stat().st_mtime_ns
     assert run_study(load_study(TINY), tiny, progress=False) == 0  # all done: nothing runs
+    assert marker.stat().st_mtime_ns == before
+    # a task that raises is recorded (no marker) and retried by the next run
+    import fricjam.study as st
+
+    small = {**TINY, "mu": [1], "pressure": [1e-2], "realizations": 1}
+    monkeypatch.setattr(st, "_run_task", lambda *a: (_ for _ in ()).throw(RuntimeError("boom")))
+    row = st.run_task(load_study(small).tasks()[0], tmp_path)
+    assert row["status"] == "error"
+    st.prepare_root(load_study(small), tmp_path)
+    s = status(tmp_path)
+    assert s["failures"][0]["status"] == "error" and "boom" in s["failures"][0]["reason"]
+    assert s["states"][0]["pending"] == 1
+    # the identity is of the resolved parameters: writing a default out changes nothing
+    same = load_study({**TINY, "law": {"poisson": 0}, "protocol": {"phi0": 0.4}})
+    assert [t.id for t in same.tasks()] == [t.id for t in load_study(TINY).tasks()]
     with pytest.raises(ValueError, match="holds a different study"):
         run_study(load_study({**TINY, "seed": 2}), tiny, progress=False)
 

@@ -498,9 +498,8 @@ def _cmd_export(args):
     from .io import check_output_dir, load_packing
 
     pk = load_packing(args.file)
-    stem = Path(args.file).with_suffix("")
-    out = Path(args.out) if args.out else stem.with_suffix({"gsd": ".gsd", "xyz": ".xyz",
-                                                             "lammps": ""}[args.to])
+    stem = str(Path(args.file).with_suffix(""))  # names may contain dots (n64_mu0.3_...)
+    out = Path(args.out) if args.out else Path(stem + {"gsd": ".gsd", "xyz": ".xyz", "lammps": ""}[args.to])
     check_output_dir(out)
     if args.to == "gsd":
         paths = [write_gsd(pk, out)]

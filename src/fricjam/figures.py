@@ -144,11 +144,12 @@ def _edges(centres):
 
 
 def _selected(res):
-    """(0, 0+, an intermediate mu, the largest mu) among the study's values."""
+    """(0, 0+, an intermediate mu, the largest mu) among the study's values (numeric order)."""
     mus = res.study["mu"]
-    finite = [m for m in mus if m not in ("0", "0+")]
-    mid = finite[len(finite) // 2 - 1] if len(finite) > 1 else (finite[0] if finite else None)
-    large = finite[-1] if finite else None
+    frictional = sorted((m for m in mus if m not in ("0", "0+")), key=float)
+    large = frictional[-1] if frictional else None
+    rest = frictional[:-1]
+    mid = rest[len(rest) // 2] if rest else None
     return ["0" if "0" in mus else None, "0+" if "0+" in mus else None, mid, large]
 
 
@@ -212,6 +213,12 @@ def _omega_vs(res, ax, mus, xcol, fit):
 
 def fig3a(res, ax):
     _omega_vs(res, ax, _mus(res, True), "pressure_target", None)
+    om = res.omega_star
+    for k, mu in enumerate(_mus(res, True)):
+        w = om[om["mu"] == mu]
+        if len(w):
+            _power(ax, res.fits["omega_star_vs_p"].get(mu), w["pressure_target"].values,
+                   color=_COLORS[k % len(_COLORS)], label="_fit")
     ax.set_xlabel("$p$")
 
 

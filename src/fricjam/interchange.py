@@ -125,18 +125,31 @@ def read_xyz(path):
         n = int(lines[0].split()[0])
     except (IndexError, ValueError):
         raise ValueError(f"{str(path)!r} line 1: expected the number of particles") from None
+    if n < 1:
+        raise ValueError(f"{str(path)!r} line 1: the number of particles must be positive, got {n}")
     if len(lines) < 2:
         raise ValueError(f"{str(path)!r} line 2: missing the comment line")
-    info = _keyvalues(lines[1])
+    where = f"{str(path)!r} line 2"
+    try:
+        info = _keyvalues(lines[1])
+    except ValueError as e:
+        raise ValueError(f"{where}: {e}") from None
     if "Lattice" not in info or "Properties" not in info:
-        raise ValueError(f"{str(path)!r} line 2: needs Lattice= and Properties= (extended XYZ)")
-    lat = np.array(info["Lattice"].split(), dtype=float)
+        raise ValueError(f"{where}: needs Lattice= and Properties= (extended XYZ)")
+    try:
+        lat = np.array(info["Lattice"].split(), dtype=float)
+    except ValueError:
+        raise ValueError(f"{where}: Lattice must be 9 numbers, got {info['Lattice']!r}") from None
     if lat.size != 9:
-        raise ValueError(f"{str(path)!r} line 2: Lattice must have 9 numbers")
+        raise ValueError(f"{where}: Lattice must have 9 numbers")
     cell = np.array([[lat[0], lat[3]], [lat[1], lat[4]]])
     cols, k = {}, 0
     props = info["Properties"].split(":")
+    if len(props) % 3:
+        raise ValueError(f"{where}: Properties must be name:type:width triples, got {info['Properties']!r}")
     for name, kind, width in zip(props[0::3], props[1::3], props[2::3]):
+        if not width.isdigit():
+            raise ValueError(f"{where}: Properties width of {name!r} must be an integer, got {width!r}")
         cols[name] = (k, kind, int(width))
         k += int(width)
     if "pos" not in cols or "radius" not in cols:
@@ -152,9 +165,12 @@ def read_xyz(path):
             p = cols["pos"][0]
             pos[i] = float(fields[p]), float(fields[p + 1])
             radii[i] = float(fields[cols["radius"][0]])
+            if not (np.all(np.isfinite(pos[i])) and math.isfinite(radii[i]) and radii[i] > 0):
+                raise ValueError
         except ValueError:
             raise ValueError(f"{str(path)!r} line {3 + i}: expected {k} columns "
-                             f"({info['Properties']}), got {lines[2 + i]!r}") from None
+                             f"({info['Properties']}) with finite positions and a positive "
+                             f"radius, got {lines[2 + i]!r}") from None
     return pos, radii, cell
 
 
@@ -166,7 +182,7 @@ def _keyvalues(line):
 
 
 def packing_from_geometry(positions, radii, cell, law=None, f_n=None, f_t=None, pairs=None,
-                          source=""):
+                          shape="sphere", density=1.0, source=""):
     """A Packing of given positions and radii, contacts evaluated with fricjam's law; the
     convergence record holds the measured force balance (converged if the residuals meet the
     default tolerances).  ``pairs`` with ``f_n`` (and ``f_t``, continued as the springs' stored
@@ -184,7 +200,7 @@ def packing_from_geometry(positions, radii, cell, law=None, f_n=None, f_t=None, 
     from .contact import H_A, H_FT, N_HISTORY
 
     law = law or ContactLaw(mu=0.0)
-    e = Engine(positions, radii, cell, law)
+    e = Engine(positions, radii, cell, law, shape=shape, density=density)
     e.evaluate()
     c = e.contacts()
     mismatch = 0.0
@@ -205,7 +221,8 @@ def packing_from_geometry(positions, radii, cell, law=None, f_n=None, f_t=None, 
             hist[:, H_FT] = f_t[idx]
             hist[:, H_A] = np.sqrt(c["overlap"] * radii[c["pairs"][:, 0]] * radii[c["pairs"][:, 1]]
                                    / (radii[c["pairs"][:, 0]] + radii[c["pairs"][:, 1]]))
-            e = Engine(positions, radii, cell, law, pairs=c["pairs"], history=hist)
+            e = Engine(positions, radii, cell, law, shape=shape, density=density,
+                       pairs=c["pairs"], history=hist)
             e.evaluate()
             c = e.contacts()
         c["f_n"] = f_n[idx]
@@ -222,7 +239,7 @@ def packing_from_geometry(positions, radii, cell, law=None, f_n=None, f_t=None, 
                    velocities=np.zeros((n, 2)), angular_velocities=np.zeros(n),
                    contact_pairs=c["pairs"], overlap=c["overlap"], f_n=c["f_n"], f_t=c["f_t"],
                    k_n=c["k_n"], k_t=c["k_t"], contact_history=c["history"], law=law,
-                   shape="sphere", density=1.0, pressure_target=e.pressure, pressure=e.pressure,
+                   shape=shape, density=float(density), pressure_target=e.pressure, pressure=e.pressure,
                    phi=e.packing_fraction(), stress=e.stress(c), seed=0,
                    protocol={"imported": source, "normal_force_mismatch": mismatch},
                    convergence=conv, version=__version__)
@@ -251,7 +268,7 @@ def write_lammps(packing, prefix):
                          f"'overlap'); this packing's law uses {law.lever_arm!r}")
     lx, ly, xy = _box_2d(packing.cell, "a LAMMPS box")
     prefix = Path(prefix)
-    data, inp = prefix.with_suffix(".data"), prefix.with_suffix(".in")
+    data, inp = Path(f"{prefix}.data"), Path(f"{prefix}.in")  # prefixes may contain dots
     m, _ = masses(packing.radii, packing.shape, packing.density)
     density = m / ((4.0 / 3.0) * math.pi * packing.radii**3)  # LAMMPS: mass = density 4/3 pi r^3
     frac = packing.positions @ np.linalg.inv(packing.cell).T
@@ -349,10 +366,13 @@ def _read_dump(path, kind):
             raise ValueError(f"{str(path)!r} line {j + 1}: expected {len(names)} numbers "
                              f"({' '.join(names)}), got {lines[j]!r}")
         rows[k] = vals
+    if any(line.startswith("ITEM: TIMESTEP") for line in lines[start + count:]):
+        raise ValueError(f"{str(path)!r} line {start + count + 1}: a second frame; pass a dump "
+                         "with a single frame")
     return box, names, rows
 
 
-def read_lammps(atoms, pairs, law=None):
+def read_lammps(atoms, pairs, law=None, shape="sphere", density=1.0, max_mismatch=1e-6):
     """A Packing from a LAMMPS atom dump (id radius x y) and the local contact dump that
     :func:`write_lammps`'s input writes (ids, normal force, tangential force on the first atom).
 
@@ -361,6 +381,11 @@ def read_lammps(atoms, pairs, law=None):
     atoms, pairs : path
     law : ContactLaw, optional
         The law of the LAMMPS run (default frictionless); sets how fricjam analyses the contacts.
+    shape, density : str, float
+        Grain masses of the packing (as for :func:`fricjam.prepare`).
+    max_mismatch : float
+        Largest accepted relative difference between the dumped normal forces and fricjam's
+        Hertz forces at the dumped positions (a different law or a lossy dump otherwise).
     """
     box, names, rows = _read_dump(atoms, "atom")
     need = ("id", "radius", "x", "y")
@@ -408,6 +433,12 @@ def read_lammps(atoms, pairs, law=None):
     t = np.column_stack([-n[:, 1], n[:, 0]])
     # fs is the tangential force on the first listed atom; fricjam's f_t is on j along t
     f_t = np.where(swap, 1.0, -1.0) * np.einsum("ca,ca->c", fs, t)
-    return packing_from_geometry(pos, radii, cell, law=law, f_n=fn, f_t=f_t,
-                                 pairs=np.column_stack([i, j]),
-                                 source=f"LAMMPS dumps {Path(atoms).name} + {Path(pairs).name}")
+    pk = packing_from_geometry(pos, radii, cell, law=law, f_n=fn, f_t=f_t,
+                               pairs=np.column_stack([i, j]), shape=shape, density=density,
+                               source=f"LAMMPS dumps {Path(atoms).name} + {Path(pairs).name}")
+    mismatch = pk.protocol["normal_force_mismatch"]
+    if mismatch > max_mismatch:
+        raise ValueError(f"{str(pairs)!r}: the dumped normal forces differ from fricjam's Hertz law "
+                         f"by up to {mismatch:.2e} (relative): the LAMMPS law is not this one "
+                         "(E, nu, hertz/material) or the dump lost precision (format float %.17g)")
+    return pk

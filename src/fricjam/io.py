@@ -65,6 +65,8 @@ def atomic_write(path):
     os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; the final file gets the usual mode
     try:
         yield tmp
+        with open(tmp, "rb+") as f:  # on disk before the rename, so a crash cannot expose it empty
+            os.fsync(f.fileno())
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)

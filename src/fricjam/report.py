@@ -33,8 +33,7 @@ def write_report(results, path=None):
     res = results if isinstance(results, StudyResults) else load_results(results)
     path = Path(path) if path else res.root / "report.html"
     figs = res.root / "figures"
-    if not all((figs / f"{n}.png").exists() for n in FIGURES):
-        make_figures(res)
+    make_figures(res)  # always from the current collected results
     fits, t = res.fits, res.table
     zrows = "".join(
         f"<tr><td>{html.escape(mu)}</td><td>{_num(fits['z'].get(mu), 'offset')}</td>"
@@ -76,7 +75,8 @@ Status: {html.escape(json.dumps(status))}.</p>
 <h3>omega* states left out of the collapse</h3><ul>{left_html}</ul>
 <h2>Figures</h2>{images}
 <h2>Provenance</h2>
-<p>fricjam {__version__}; report written {time.strftime('%Y-%m-%d %H:%M:%S %Z')};
+<p>report by fricjam {__version__}; packings analysed by fricjam
+{html.escape(', '.join(sorted(set(map(str, t['version'])))))}; written {time.strftime('%Y-%m-%d %H:%M:%S %Z')};
 total task runtime {t['runtime'].sum():.1f} s (sum over tasks).</p>
 <pre>{html.escape(json.dumps(res.study, indent=1))}</pre>
 </body></html>"""

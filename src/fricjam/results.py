@@ -7,10 +7,10 @@
   runtime, status);
 * ``dos.nc`` (netCDF, xarray): per state (mu, p), the pooled DOS on bins of width 0.05 in
   omega / p^(1/6), the integrated DOS on a log grid, omega* with its errors and the window scan;
-* ``omega_star.parquet``: omega* per state, from one collapse per family (frictionless mu = 0,
-  two dof per grain; and all frictional states, mu = 0+ included, with a free vertical offset per
-  state when several mu are present, since plateau heights differ), each family with its own
-  absolute-scale convention; states that do not resolve their window are left out, with the
+* ``omega_star.parquet``: omega* per state, from one collapse along the diagonal per family
+  (frictionless mu = 0, two dof per grain; and all frictional states, mu = 0+ included), each
+  family with its own absolute-scale convention (a free vertical offset is nearly degenerate with
+  the shift, so it is not used); states that do not resolve their window are left out, with the
   reason, in ``fits.json``;
 * ``fits.json``: per mu, z = z_J + A p^beta and omega* = A p^beta; across states omega* vs Delta z
   and G/K vs Delta z (frictional, mu = 0+ included, with Delta z = z - 3) and the frictionless
@@ -69,9 +69,10 @@ def collect(root):
     spec = root / "study.json"
     if not spec.exists():
         raise FileNotFoundError(f"{str(root)!r} is not a study directory (no study.json)")
+    from .study import read_summary, validate_study
+
     study = json.loads(spec.read_text())
-    rows = [json.loads(p.read_text()) for p in sorted((root / "tasks").glob("*/summary.json"))
-            if (p.parent / "done").exists()]
+    rows = [r for r in (read_summary(root, t) for t in validate_study(study).tasks()) if r]
     if not rows:
         raise ValueError(f"{str(root)!r} has no completed tasks: run the study first")
     table = pd.DataFrame(rows)
@@ -88,7 +89,7 @@ def collect(root):
     spectra, keys = [], []
     dos_dims = (len(mus), len(ps))
     top = 0.0
-    pooled = {}
+    pooled, early = {}, []
     for mu, p, tasks in states:
         if not tasks:
             continue
@@ -96,8 +97,11 @@ def collect(root):
         d = density_of_states(modes)
         pooled[mu, p] = d
         top = max(top, float(d.omega[-1]))
-        spectra.append(Spectrum.from_dos(d, f"mu={mu}, p={p:g}"))
-        keys.append((mu, p))
+        try:
+            spectra.append(Spectrum.from_dos(d, f"mu={mu}, p={p:g}"))
+            keys.append((mu, p))
+        except UnresolvedStateError as e:
+            early.append({"mu": mu, "pressure_target": p, "reason": str(e)})
     edges = BIN_WIDTH * np.arange(int(math.ceil(top / BIN_WIDTH)) + 2)
     dos = np.full(dos_dims + (len(edges) - 1,), np.nan)
     idos = np.full(dos_dims + (len(IDOS_GRID),), np.nan)
@@ -112,16 +116,15 @@ def collect(root):
     w_star = np.full(dos_dims, np.nan)
     w_err = np.full(dos_dims, np.nan)
     scan = np.full(dos_dims + (len(OVERLAPS),), np.nan)
-    left_out, om_rows = [], []
+    left_out, om_rows = list(early), []
     families = [[k for k, key in enumerate(keys) if key[0] == "0"],
                 [k for k, key in enumerate(keys) if key[0] != "0"]]
-    offset = False  # the paper collapses along the diagonal only; a free offset is degenerate with it
     for family in families:
         live = list(family)
         res = None
         while len(live) >= 2:
             try:
-                res = omega_star([spectra[k] for k in live], offset=offset and family is families[1])
+                res = omega_star([spectra[k] for k in live])
                 break
             except UnresolvedStateError as e:
                 k = next(k for k in live if spectra[k].label == e.label)
@@ -131,8 +134,7 @@ def collect(root):
             left_out.extend({"mu": keys[k][0], "pressure_target": keys[k][1],
                              "reason": "fewer than two resolved states to collapse"} for k in live)
             continue
-        _, sc = window_scan([spectra[k] for k in live], OVERLAPS, reference=res.reference,
-                            offset=res.offset.any())
+        _, sc = window_scan([spectra[k] for k in live], OVERLAPS, reference=res.reference)
         for pos, k in enumerate(live):
             mu, p = keys[k]
             i, j = mus.index(mu), ps.index(p)
@@ -160,7 +162,7 @@ def collect(root):
         attrs={"study": json.dumps(study), "frequency_units": "omega / p^(1/6), t0 = <D> sqrt(rho/E_eff)",
                "normalization": "3N'-2 modes per packing (2N'-2 at mu = 0)",
                "omega_star_window": "1 < omega/omega* < 3",
-               "omega_star_offset": int(offset), "left_out": json.dumps(left_out)})
+               "left_out": json.dumps(left_out)})
     fits = _fits(table, omega_table, study)
     fits["left_out"] = left_out
     with atomic_write(root / "results.parquet") as tmp:

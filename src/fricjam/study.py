@@ -47,6 +47,8 @@ PRESETS = {
 _TOP = {"name", "n", "mu", "pressure", "realizations", "seed", "law", "protocol", "tolerances",
         "analysis"}
 _ANALYSIS = {"variant": "leiden", "mobilized": "stick"}
+#: version of the task definition, part of every task's identity
+TASK_SCHEMA = 1
 
 
 @dataclass(frozen=True)
@@ -188,9 +190,17 @@ class Task:
         return self.study.seed + self.realization
 
     def packing_params(self):
+        """The resolved preparation parameters: every field of the law, protocol and tolerances
+        (defaults included, numbers as floats), and the task schema."""
+        from .contact import ContactLaw
+        from .protocol import Protocol, Tolerances
+
         s = self.study
-        return {"n": s.n, "mu": mu_value(self.mu), "pressure": self.pressure, "seed": self.seed,
-                "law": s.law, "protocol": s.protocol, "tolerances": s.tolerances}
+        law = asdict(ContactLaw(mu=mu_value(self.mu), **s.law))
+        return {"schema": TASK_SCHEMA, "n": s.n, "pressure": float(self.pressure), "seed": self.seed,
+                "law": {k: float(v) if isinstance(v, (int, float)) else v for k, v in law.items()},
+                "protocol": asdict(Protocol(**s.protocol)),
+                "tolerances": {k: float(v) for k, v in asdict(Tolerances(**s.tolerances)).items()}}
 
     def params(self):
         return {**self.packing_params(), "mu_label": self.mu, "friction": friction_mode(self.mu),
@@ -207,28 +217,61 @@ class Task:
 
 def run_task(task, root):
     """Run one task into the study directory ``root`` (idempotent); returns its summary row."""
-    from .contact import ContactLaw
-    from .elasticity import FloppyNetworkError, elastic_moduli
-    from .io import load_packing, save_modes
-    from .modes import vibrational_modes
-    from .protocol import Protocol, Tolerances, prepare
+    import traceback
 
     root = Path(root)
     out = root / "tasks" / task.id
     if (out / "done").exists():
         return json.loads((out / "summary.json").read_text())
     out.mkdir(parents=True, exist_ok=True)
+    try:
+        from threadpoolctl import threadpool_limits
+
+        with threadpool_limits(1):  # one BLAS thread per task, whatever the executor
+            return _run_task(task, root, out)
+    except Exception as e:  # recorded for `study status`; no marker, so a re-run retries it
+        _write_text(out / "error.json", json.dumps({"task": task.id, "error": repr(e),
+                                                   "traceback": traceback.format_exc()}, indent=1))
+        return {"task": task.id, "status": "error", "error": repr(e)}
+
+
+def _shared_packing(task, root):
+    """Load the task's packing, or prepare it; one task prepares a packing shared by several
+    (mu = 0 and 0+), the others wait for its file (a lock file taken with O_EXCL)."""
+    from .contact import ContactLaw
+    from .io import load_packing
+    from .protocol import Protocol, Tolerances, prepare
+
+    path = root / "packings" / f"{task.packing_id}.h5"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    lock = path.with_suffix(".lock")
+    while not path.exists():
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            time.sleep(0.2)
+            continue
+        os.close(fd)
+        try:
+            s = task.study
+            pk = prepare(s.n, None, task.pressure, task.seed,
+                         law=ContactLaw(mu=mu_value(task.mu), **s.law),
+                         protocol=Protocol(**s.protocol), tolerances=Tolerances(**s.tolerances))
+            pk.save(path)
+            return pk
+        finally:
+            lock.unlink(missing_ok=True)
+    return load_packing(path)
+
+
+def _run_task(task, root, out):
+    from .elasticity import FloppyNetworkError, elastic_moduli
+    from .io import save_modes
+    from .modes import vibrational_modes
+
     t0 = time.perf_counter()
     pk_path = root / "packings" / f"{task.packing_id}.h5"
-    if pk_path.exists():
-        pk = load_packing(pk_path)
-    else:
-        pk_path.parent.mkdir(parents=True, exist_ok=True)
-        s = task.study
-        law = ContactLaw(mu=mu_value(task.mu), **s.law)
-        pk = prepare(s.n, None, task.pressure, task.seed, law=law, protocol=Protocol(**s.protocol),
-                     tolerances=Tolerances(**s.tolerances))
-        pk.save(pk_path)
+    pk = _shared_packing(task, root)
     t_pack = time.perf_counter() - t0
     row = {"task": task.id, "packing": task.packing_id, "mu": task.mu, "mu_value": mu_value(task.mu),
            "friction": friction_mode(task.mu), "pressure_target": task.pressure,
@@ -236,6 +279,7 @@ def run_task(task, root):
            "pressure": pk.pressure, "phi": pk.phi, "converged": pk.converged,
            "reason": pk.convergence.reason, "steps": pk.convergence.steps,
            "force_residual": pk.convergence.force_residual,
+           "torque_residual": pk.convergence.torque_residual, "wall_packing": pk.convergence.wall,
            "pressure_error": pk.convergence.pressure_error, "status": "ok", "error": ""}
     if not pk.converged:
         row["status"] = "not converged"
@@ -259,6 +303,7 @@ def run_task(task, root):
     row["runtime"] = time.perf_counter() - t0
     row["version"] = __version__
     _write_text(out / "summary.json", json.dumps(_clean(row), indent=1))
+    (out / "error.json").unlink(missing_ok=True)  # a retried task that now ran
     _write_text(out / "done", "")
     return _clean(row)
 
@@ -288,14 +333,26 @@ def prepare_root(study, root):
                              "another directory")
     else:
         _write_text(spec, json.dumps(config, indent=1))
-    for tmp in root.rglob(".*.tmp"):  # partial files of killed writers
+    # partial files and packing locks of killed runs (one run per study directory at a time)
+    for tmp in list(root.rglob(".*.tmp")) + list(root.glob("packings/*.lock")):
         tmp.unlink(missing_ok=True)
     return root
 
 
+def read_summary(root, task):
+    """The summary row of a completed task, or None (no marker, or an unreadable summary)."""
+    out = Path(root) / "tasks" / task.id
+    if not (out / "done").exists():
+        return None
+    try:
+        return json.loads((out / "summary.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+
+
 def pending(study, root):
-    """Tasks without a completion marker."""
-    return [t for t in study.tasks() if not (Path(root) / "tasks" / t.id / "done").exists()]
+    """Tasks without a readable completed summary."""
+    return [t for t in study.tasks() if read_summary(root, t) is None]
 
 
 def run_study(study, root, executor=None, progress=True):
@@ -329,12 +386,17 @@ def status(root):
         key = (t.mu, t.pressure)
         entry = rows.setdefault(key, {"mu": t.mu, "pressure": t.pressure, "done": 0, "pending": 0,
                                       "failed": 0})
-        done = root / "tasks" / t.id / "done"
-        if not done.exists():
+        s = read_summary(root, t)
+        if s is None:
             entry["pending"] += 1
+            err = root / "tasks" / t.id / "error.json"
+            if err.exists():
+                entry["failed"] += 1
+                failures.append({"task": t.id, "mu": t.mu, "pressure": t.pressure,
+                                 "realization": t.realization, "status": "error",
+                                 "reason": json.loads(err.read_text())["error"]})
             continue
         entry["done"] += 1
-        s = json.loads((root / "tasks" / t.id / "summary.json").read_text())
         if s["status"] != "ok":
             entry["failed"] += 1
             failures.append({"task": t.id, "mu": t.mu, "pressure": t.pressure,
