@@ -13,7 +13,6 @@ Example::
 import argparse
 import json
 import sys
-import time
 
 import fricjam
 from bench_modes import best, packing
