@@ -60,12 +60,21 @@ class PowerLaw:
             "offset_error", "chi2")} | {"dof": self.dof, "n": self.n}
 
 
-def _arrays(x, y, yerr, name_x="x", name_y="y"):
+def _arrays(x, y, yerr, what, params):
+    """Validated float arrays for a fit with ``params`` parameters: at least params + 1 points,
+    finite, x > 0 with two distinct values, positive errors."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     if x.ndim != 1 or x.shape != y.shape:
-        raise ValueError(f"{name_x} and {name_y} must be 1-D of equal length, got {x.shape} and {y.shape}")
+        raise ValueError(f"x and y must be 1-D of equal length, got {x.shape} and {y.shape}")
+    if len(x) < params + 1:
+        raise ValueError(f"{what} needs at least {params + 1} points ({params} parameters and 1 "
+                         f"degree of freedom), got {len(x)}")
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
-        raise ValueError(f"{name_x} and {name_y} must be finite")
+        raise ValueError("x and y must be finite")
+    if np.any(x <= 0):
+        raise ValueError(f"{what} needs x > 0" + (" and y > 0 (logarithms are taken)" if params == 2 else ""))
+    if np.ptp(np.log(x)) == 0:
+        raise ValueError(f"{what} needs at least two distinct x values")
     if yerr is not None:
         yerr = np.broadcast_to(np.asarray(yerr, dtype=float), y.shape)
         if not (np.all(np.isfinite(yerr)) and np.all(yerr > 0)):
@@ -87,14 +96,9 @@ def fit_power_law(x, y, yerr=None):
     -------
     PowerLaw
     """
-    x, y, yerr = _arrays(x, y, yerr)
-    if len(x) < 3:
-        raise ValueError(f"a power-law fit needs at least 3 points (2 parameters and 1 degree of "
-                         f"freedom), got {len(x)}")
-    if np.any(x <= 0) or np.any(y <= 0):
+    x, y, yerr = _arrays(x, y, yerr, "a power-law fit", 2)
+    if np.any(y <= 0):
         raise ValueError("a power-law fit needs x > 0 and y > 0 (logarithms are taken)")
-    if np.ptp(np.log(x)) == 0:
-        raise ValueError("a power-law fit needs at least two distinct x values")
     lx, ly = np.log(x), np.log(y)
     sigma = np.ones_like(ly) if yerr is None else yerr / y
     a = np.column_stack([np.ones_like(lx), lx]) / sigma[:, None]
@@ -127,14 +131,7 @@ def fit_offset_power_law(x, y, yerr=None, offset=None):
     -------
     PowerLaw
     """
-    x, y, yerr = _arrays(x, y, yerr)
-    if len(x) < 4:
-        raise ValueError(f"an offset power-law fit needs at least 4 points (3 parameters and 1 "
-                         f"degree of freedom), got {len(x)}")
-    if np.any(x <= 0):
-        raise ValueError("an offset power-law fit needs x > 0")
-    if np.ptp(np.log(x)) == 0:
-        raise ValueError("an offset power-law fit needs distinct x values")
+    x, y, yerr = _arrays(x, y, yerr, "an offset power-law fit", 3)
     span = float(np.ptp(y)) or abs(float(y.mean())) or 1.0
     if offset is None:
         best = None
