@@ -96,11 +96,16 @@ def main():
                 lambda: fricjam.vibrational_modes(pk, friction=args.friction, k=k), args.repeat)
         row["zero_modes"] = m.n_zero
         row["z"] = m.meta["network"]["z"]
-        print(json.dumps(row), file=sys.stderr)
-        if args.json:
-            with open(args.json, "a") as f:
-                f.write(json.dumps(row) + "\n")
+        emit(row, args.json)
     return 0
+
+
+def emit(row, path=None):
+    """Print a result row on stderr and append it to the JSON-lines file ``path``."""
+    print(json.dumps(row), file=sys.stderr)
+    if path:
+        with open(path, "a") as f:
+            f.write(json.dumps(row) + "\n")
 
 
 if __name__ == "__main__":

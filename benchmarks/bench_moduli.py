@@ -11,11 +11,10 @@ Example::
 """
 
 import argparse
-import json
 import sys
 
 import fricjam
-from bench_modes import best, packing
+from bench_modes import best, emit, packing
 
 
 def main():
@@ -41,10 +40,7 @@ def main():
                "n_dof": int(m.displacements.shape[0]), "wall": wall, "wall_no_floppy_check": bare,
                "K": m.bulk, "G": m.shear, "K/p^(1/3)": m.bulk_scaled, "G/K": m.ratio,
                "K_affine": m.affine_bulk, "G_affine": m.affine_shear, "residual": m.residual}
-        print(json.dumps(row), file=sys.stderr)
-        if args.json:
-            with open(args.json, "a") as f:
-                f.write(json.dumps(row) + "\n")
+        emit(row, args.json)
     return 0
 
 

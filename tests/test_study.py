@@ -119,10 +119,12 @@ def test_killed_study_resumes_to_the_same_results(tmp_path, tiny):
     os.killpg(proc.pid, signal.SIGKILL)  # the CLI and its worker pool
     proc.wait()
     done = len(list(root.glob("tasks/*/done")))
-    assert 1 <= done < 12, done
-    assert status(root)["tasks"] == 12
-    # resume, and compare with an uninterrupted run
-    assert subprocess.run(cmd, check=False).returncode == 0
+    pending = sum(r["pending"] for r in status(root)["states"])
+    assert pending == 12 - done and pending > 0  # killed mid-run: some tasks are left
+    # resume: exactly the pending tasks run, and the result equals an uninterrupted run
+    resumed = subprocess.run(cmd + ["--json"], check=False, capture_output=True, text=True)
+    assert resumed.returncode == 0, resumed.stderr
+    assert json.loads(resumed.stdout)["ran"] == pending
     clean = tmp_path / "clean"
     assert subprocess.run(cmd[:7] + [str(clean)] + cmd[8:], check=False).returncode == 0
     assert rows(root) == rows(clean) and len(rows(root)) == 12
