@@ -6,19 +6,69 @@ Radii are ``scale * radii0``: the radius-inflation protocol changes the scale on
 """
 
 import math
+import os
 
+import numba
 import numpy as np
 
 from . import box as _box
 from ._jit import njit
 from .contact import N_HISTORY, ContactLaw
-from .forces import (N_RECORD, NO_STRAIN, R_DELTA, R_FN, R_FT, R_KN, R_KT, R_LAM_I, R_LAM_J, R_LI,
-                     R_LJ, R_NX, R_NY, R_R, R_SLIDE, contact_forces, elastic_energy)
-from .grains import INERTIA_FACTOR, check_shape, masses
-from .integrate import (MODE_MD, N_SCALARS, S_BUILDS, S_CONTACTS, S_DT, S_FIRE_ALPHA, S_FIRE_DT,
-                        S_FIRE_NPOS, S_NEEDED, S_NPAIRS, S_PRESSURE, S_RATE,
-                        S_SCALE, S_SCALE_BUILD, S_STEPS, S_TIME, S_VIRIAL, advance)
+from .forces import (N_BUFFER, N_RECORD, NO_STRAIN, R_DELTA, R_FN, R_FT, R_KN, R_KT, R_LAM_I,
+                     R_LAM_J, R_LI, R_LJ, R_NX, R_NY, R_R, R_SLIDE, contact_forces, elastic_energy,
+                     incidence)
+from .grains import INERTIA_FACTOR, MASS_EXPONENT, check_shape, masses
+from .integrate import (MODE_MD, N_SCALARS, NONFINITE, S_BUILDS, S_CONTACTS, S_DT, S_FIRE_AGE,
+                        S_FIRE_ALPHA, S_FIRE_DT, S_FIRE_NPOS, S_NEEDED, S_NPAIRS, S_PRESSURE,
+                        S_RATE, S_SCALE, S_SCALE_BUILD, S_STEPS, S_TIME, S_VIRIAL, advance,
+                        advance_threaded)
 from .neighbors import OVERFLOW, build_pairs, remap_history
+
+#: fewest grains for which the threaded kernels are used by default (see :func:`default_threads`)
+THREADED_MIN_N = 5000
+
+
+def default_threads(n):
+    """Threads the engine uses for ``n`` grains by default.
+
+    All of numba's threads (``NUMBA_NUM_THREADS``, by default one per core) from
+    :data:`THREADED_MIN_N` grains on, where the threaded kernels gain (benchmarks/README.md);
+    one below.  ``FRICJAM_THREADS`` overrides it for every engine.
+    """
+    env = os.environ.get("FRICJAM_THREADS")
+    if env:
+        return check_threads(int(env))
+    return numba.config.NUMBA_NUM_THREADS if n >= THREADED_MIN_N else 1
+
+
+def check_threads(threads):
+    """``threads`` as an int, if it is a thread count numba can run (ValueError otherwise)."""
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+        raise ValueError(f"threads must be a positive integer, got {threads!r}")
+    if threads > numba.config.NUMBA_NUM_THREADS:
+        raise ValueError(f"threads={threads} exceeds numba's {numba.config.NUMBA_NUM_THREADS} "
+                         "threads (NUMBA_NUM_THREADS)")
+    return int(threads)
+
+
+class NonFiniteError(FloatingPointError):
+    """A position, force or torque stopped being finite.
+
+    Attributes
+    ----------
+    step : int
+        The step in which it happened (counted from the engine's start).
+    stage : str or None
+        The preparation stage, where known.
+    """
+
+    def __init__(self, step, stage=None):
+        super().__init__(step, stage)
+        self.step, self.stage = int(step), stage
+
+    def __str__(self):
+        where = f" during stage {self.stage!r}" if self.stage else ""
+        return f"a position, force or torque became non-finite at step {self.step}{where}"
 
 
 class Engine:
@@ -45,11 +95,14 @@ class Engine:
         Initial rotations [rad], velocities [length/time], angular velocities [rad/time].
     pairs, history : ndarray, optional
         Contact pairs (P, 2) and their history rows (P, 3), e.g. from a stored packing.
+    threads : int, optional
+        Threads of the time stepper (default :func:`default_threads`).  The results are
+        bit-identical for every thread count.
     """
 
     def __init__(self, positions, radii, cell, law, *, scale=1.0, shape="sphere", density=1.0,
                  skin=0.3, angles=None, velocities=None, angular_velocities=None, pairs=None,
-                 history=None):
+                 history=None, threads=None):
         if not isinstance(law, ContactLaw):
             raise TypeError(f"law must be a ContactLaw, got {type(law).__name__}")
         check_shape(shape)
@@ -62,6 +115,8 @@ class Engine:
             raise ValueError("positions must be finite and radii positive and finite")
         self.law = law
         self.shape = shape
+        self.mass_exp = float(MASS_EXPONENT[shape])
+        self.threads = default_threads(n) if threads is None else check_threads(threads)
         self.density = float(density)
         self.cell = np.array(cell, dtype=np.float64)
         self.cell_inv = np.linalg.inv(self.cell)
@@ -105,6 +160,10 @@ class Engine:
         self.spj = np.zeros(capacity, dtype=np.int64)
         self.shist = np.zeros((capacity, N_HISTORY))
         self.record = np.zeros((capacity, N_RECORD))
+        threaded = self.threads > 1
+        self.offsets = np.zeros(len(self.r0) + 1 if threaded else 1, dtype=np.int64)
+        self.entries = np.zeros(2 * capacity if threaded else 1, dtype=np.int64)
+        self.buf = np.zeros((capacity if threaded else 1, N_BUFFER))
 
     def _build(self):
         while True:
@@ -120,6 +179,8 @@ class Engine:
         self.xb[:] = self.pos
         self.sc[S_SCALE_BUILD] = self.sc[S_SCALE]
         self.sc[S_BUILDS] += 1
+        if self.threads > 1:
+            incidence(self.n, self.pi, self.pj, count, self.offsets, self.entries)
 
     def _insert_history(self, pairs, history):
         k = int(self.sc[S_NPAIRS])
@@ -133,7 +194,8 @@ class Engine:
         """The tuple of arrays the kernels take."""
         return (self.pos, self.vel, self.theta, self.omega, self.force, self.torque, self.stiff,
                 self.du, self.dth, self.r0, self.radii, self.inv_m0, self.inv_i0, self.xb,
-                self.pi, self.pj, self.hist, self.spi, self.spj, self.shist, self.record)
+                self.pi, self.pj, self.hist, self.spi, self.spj, self.shist, self.record,
+                self.offsets, self.entries, self.buf)
 
     # -- stepping -----------------------------------------------------------------------------
     def evaluate(self, du=None, dtheta=None, affine=NO_STRAIN):
@@ -153,8 +215,7 @@ class Engine:
         self.sc[S_VIRIAL] = virial
         self.sc[S_CONTACTS] = ncont
         self.sc[S_PRESSURE] = self.pressure_from_virial(virial)
-        s = self.scale
-        self.sc[S_RATE] = float(np.max(self.stiff * self.inv_m0)) / s**3 if n else 0.0
+        self.sc[S_RATE] = float(np.max(self.stiff * self.inv_m0)) / self.scale**self.mass_exp if n else 0.0
         return virial
 
     def displace(self, du, dtheta=None):
@@ -209,20 +270,35 @@ class Engine:
             self._build()
 
     def run(self, n_steps, control):
-        """Advance ``n_steps`` time steps under ``control`` (:class:`fricjam.integrate.Control`)."""
+        """Advance ``n_steps`` time steps under ``control`` (:class:`fricjam.integrate.Control`).
+
+        Raises
+        ------
+        NonFiniteError
+            At the first step in which a position, force or torque is not finite (the state is
+            left as that step made it).
+        """
         if self.sc[S_DT] == 0.0:
             self.evaluate()
             self._init_dt(control)
         law = self.law.params()
         remaining = int(n_steps)
-        while remaining > 0:
-            start = self.sc[S_STEPS]
-            p_norm = 1.0 / (2.0 * self.area * self.law.e_eff * 2.0 * self.r0.mean())
-            status = advance(self.state, control, law, self.inv_ci, self.cell, self.cell_inv, p_norm,
-                             self.sc, remaining)
-            remaining -= int(self.sc[S_STEPS] - start)
-            if status == OVERFLOW:
-                self._allocate(int(self.sc[S_NEEDED] * 1.25) + 64)
+        kernel = advance if self.threads == 1 else advance_threaded
+        saved = numba.get_num_threads()
+        numba.set_num_threads(self.threads)
+        try:
+            while remaining > 0:
+                start = self.sc[S_STEPS]
+                p_norm = 1.0 / (2.0 * self.area * self.law.e_eff * 2.0 * self.r0.mean())
+                status = kernel(self.state, control, law, self.inv_ci, self.mass_exp, self.cell,
+                                self.cell_inv, p_norm, self.sc, remaining)
+                remaining -= int(self.sc[S_STEPS] - start)
+                if status == OVERFLOW:
+                    self._allocate(int(self.sc[S_NEEDED] * 1.25) + 64)
+                elif status == NONFINITE:
+                    raise NonFiniteError(self.steps)
+        finally:
+            numba.set_num_threads(saved)
 
     def _init_dt(self, control):
         rate = max(self.sc[S_RATE], control.rate_floor)
@@ -241,6 +317,7 @@ class Engine:
         self.sc[S_FIRE_DT] = control.c_dt / math.sqrt(rate)
         self.sc[S_FIRE_ALPHA] = control.fire_alpha0
         self.sc[S_FIRE_NPOS] = 0.0
+        self.sc[S_FIRE_AGE] = 0.0
         if control.mode != MODE_MD and control.dt_fixed <= 0:
             self.sc[S_DT] = self.sc[S_FIRE_DT]
 
@@ -260,7 +337,7 @@ class Engine:
         e = Engine(_box.wrap(self.pos / s, self.cell / s), self.r0, self.cell / s, self.law,
                    shape=self.shape, density=self.density, skin=self.skin / (2.0 * self.r0.mean()),
                    angles=self.theta, velocities=self.vel, angular_velocities=self.omega * s,
-                   pairs=pairs, history=hist)
+                   pairs=pairs, history=hist, threads=self.threads)
         e.evaluate()
         return e
 
@@ -312,11 +389,13 @@ class Engine:
 
     @property
     def masses(self):
-        return 1.0 / (self.inv_m0 * self.scale**-3)
+        """Masses at the current radius scale, shape (N,) [mass]."""
+        return 1.0 / (self.inv_m0 * self.scale**-self.mass_exp)
 
     @property
     def inertia(self):
-        return 1.0 / (self.inv_i0 * self.scale**-5)
+        """Moments of inertia at the current radius scale, shape (N,) [mass * length^2]."""
+        return 1.0 / (self.inv_i0 * self.scale ** -(self.mass_exp + 2))
 
     def kinetic_energy(self):
         """Translational plus rotational kinetic energy [force * length]."""

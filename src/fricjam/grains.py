@@ -11,6 +11,8 @@ import numpy as np
 
 #: c_I = I / (m R^2) per grain shape
 INERTIA_FACTOR = {"sphere": 0.4, "disc": 0.5}
+#: masses scale as R^MASS_EXPONENT at fixed density (moments of inertia as R^(MASS_EXPONENT + 2))
+MASS_EXPONENT = {"sphere": 3, "disc": 2}
 #: size distributions understood by :func:`diameters`
 DISTRIBUTIONS = ("uniform", "bidisperse")
 
@@ -35,10 +37,8 @@ def masses(radii, shape="sphere", density=1.0):
     """
     check_shape(shape)
     r = np.asarray(radii, dtype=np.float64)
-    if shape == "sphere":
-        m = (4.0 / 3.0) * math.pi * density * r**3
-    else:
-        m = math.pi * density * r**2
+    prefactor = (4.0 / 3.0) * math.pi if shape == "sphere" else math.pi
+    m = prefactor * density * r ** MASS_EXPONENT[shape]
     return m, INERTIA_FACTOR[shape] * m * r**2
 
 

@@ -33,7 +33,7 @@ import numpy as np
 from . import __version__
 from . import box as _box
 from .contact import ContactLaw, hertz
-from .engine import Engine, random_sequential_addition
+from .engine import Engine, NonFiniteError, random_sequential_addition
 from .grains import DISTRIBUTIONS, check_shape, diameters, masses
 from .integrate import MODE_FIRE, MODE_MD, Control
 from .network import force_bearing, rattlers
@@ -290,7 +290,11 @@ class _Run:
         e = self.engine
         if e.steps >= self.limit:
             raise _Budget
-        e.run(min(n, self.limit - e.steps), control)
+        try:
+            e.run(min(n, self.limit - e.steps), control)
+        except NonFiniteError as err:
+            err.stage = stage
+            raise
         if self.progress is not None:
             self.progress(stage=stage, steps=e.steps, pressure=e.pressure, p_target=p_target,
                           residual=float(np.sqrt(np.max(np.sum(e.force**2, axis=1)))) /

@@ -1,0 +1,112 @@
+"""Kernel-level correctness: mass scaling under inflation, non-finite stops, the disk cache, threads."""
+
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import fricjam
+from fricjam import box
+from fricjam.engine import Engine, NonFiniteError
+from helpers import control
+
+SRC = Path(fricjam.__file__).resolve().parent
+
+
+@pytest.mark.parametrize("shape", ["sphere", "disc"])
+def test_masses_follow_the_radius_scale(shape):
+    """An engine at radius scale s is the system with radii s R0: same masses, same inertia, same
+    collision (fricjam 0.1 scaled disc masses as s^3 and inertia as s^5, the sphere laws)."""
+    r0 = np.array([0.5, 0.4])
+    s = 1.7
+    pos = np.array([[8.0, 10.0], [8.0 + 0.88 * s, 10.0]])
+    vel = np.array([[0.01, 0.0], [-0.01, 0.002]])
+    law = fricjam.ContactLaw(mu=0.5)
+    scaled = Engine(pos, r0, box.square(20.0), law, scale=s, shape=shape, velocities=vel)
+    plain = Engine(pos, s * r0, box.square(20.0), law, shape=shape, velocities=vel)
+    m, inertia = fricjam.grains.masses(s * r0, shape)
+    for e in (scaled, plain):
+        assert e.masses == pytest.approx(m, rel=1e-14)
+        assert e.inertia == pytest.approx(inertia, rel=1e-14)
+    for e in (scaled, plain):
+        e.run(400, control(0.01))  # through the collision, which spins the grains
+    assert np.abs(plain.omega).max() > 1e-4
+    for name in ("pos", "vel", "omega", "theta"):
+        assert getattr(scaled, name) == pytest.approx(getattr(plain, name), rel=1e-9, abs=1e-12)
+    assert scaled.kinetic_energy() == pytest.approx(plain.kinetic_energy(), rel=1e-9)
+
+
+def coincident_pair():
+    """Two grains at the same point: their contact normal is 0/0."""
+    pos = np.array([[5.0, 5.0], [5.0, 5.0], [1.0, 1.0]])
+    return Engine(pos, np.full(3, 0.5), box.square(10.0), fricjam.ContactLaw(mu=0.5))
+
+
+def test_a_non_finite_force_stops_the_run_at_its_step():
+    e = coincident_pair()
+    with pytest.raises(NonFiniteError) as info:
+        e.run(1000, control(0.01))
+    assert info.value.step == 1
+    assert e.steps == 1  # stopped there, not at the end of the budget
+    assert "step 1" in str(info.value)
+
+
+def test_prepare_reports_the_stage_of_a_non_finite_state(monkeypatch):
+    import fricjam.protocol as protocol
+
+    monkeypatch.setattr(protocol, "_start", lambda n, law, pr, seed: coincident_pair_at(n, law))
+    with pytest.raises(NonFiniteError) as info:
+        fricjam.prepare(30, 0.5, 1e-3, seed=0)
+    assert info.value.stage == "inflate" and info.value.step >= 1
+    assert "inflate" in str(info.value)
+
+
+def coincident_pair_at(n, law):
+    rng = np.random.default_rng(0)
+    side = 12.0
+    pos = rng.uniform(0, side, (n, 2))
+    pos[1] = pos[0]
+    return Engine(pos, np.full(n, 0.3), box.square(side), law)
+
+
+CACHE_PROBE = textwrap.dedent("""
+    import numpy as np
+    from fricjam.contact import ContactLaw
+    from fricjam.forces import NO_STRAIN, contact_forces
+    pos = np.array([[0.0, 0.0], [0.9, 0.0]])
+    out = np.zeros((2, 2)), np.zeros(2), np.zeros(2)
+    virial, _ = contact_forces(pos, np.zeros((2, 2)), np.zeros(2), NO_STRAIN, np.array([0.5, 0.5]),
+                               np.eye(2) * 10, np.eye(2) / 10, np.array([0]), np.array([1]), 1,
+                               np.zeros((1, 3)), ContactLaw(mu=0.0).params(), 2.5, *out, False,
+                               np.zeros((1, 13)))
+    print(repr(virial))
+""")
+
+
+def test_kernel_cache_sees_edits_of_the_contact_law(tmp_path):
+    """The cached force loop (forces.py) must not outlive an edit of the law it inlines
+    (contact.py): numba stamps a cache with the function's own file only."""
+    pkg = tmp_path / "src" / "fricjam"
+    shutil.copytree(SRC, pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    env = {**os.environ, "PYTHONPATH": str(tmp_path / "src"), "NUMBA_CACHE_DIR": "",
+           "FRICJAM_NUMBA_CACHE_DIR": str(tmp_path / "cache"), "FRICJAM_NUMBA_CACHE": "1"}
+
+    def virial():
+        run = subprocess.run([sys.executable, "-c", CACHE_PROBE], env=env, capture_output=True,
+                             text=True, cwd=tmp_path, timeout=300)
+        assert run.returncode == 0, run.stderr
+        return float(run.stdout)
+
+    before = virial()
+    assert virial() == before  # served from the cache
+    law = pkg / "contact.py"
+    text = law.read_text()
+    assert text.count("return law.fn_coef * a * delta, law.kn_coef * a") == 1
+    law.write_text(text.replace("return law.fn_coef * a * delta, law.kn_coef * a",
+                                "return 2.0 * law.fn_coef * a * delta, law.kn_coef * a"))
+    assert virial() == pytest.approx(2 * before, rel=1e-14)
