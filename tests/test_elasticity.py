@@ -97,13 +97,27 @@ def test_linear_response_agrees_with_the_strain_experiment(packings, mu, p):
         np.testing.assert_allclose(exact.tensor, full.tensor, atol=1e-5 * np.abs(full.tensor).max())
 
 
+def smallest_gap(pk):
+    """The smallest surface gap between two grains that do not touch [<D>]."""
+    from fricjam.neighbors import neighbor_pairs
+
+    pairs = neighbor_pairs(pk.positions, pk.radii, pk.cell, skin=0.05)
+    s = (pk.positions[pairs[:, 1]] - pk.positions[pairs[:, 0]]) @ np.linalg.inv(pk.cell).T
+    d = (s - np.rint(s)) @ pk.cell.T
+    gap = np.sqrt((d**2).sum(axis=1)) - pk.radii[pairs].sum(axis=1)
+    return gap[gap > 0].min()
+
+
 @pytest.mark.parametrize("tangential,lever_arm", [("mindlin", "overlap"), ("mindlin/force", "radius"),
                                                    ("mindlin/force", "proportional")])
 def test_full_response_is_exact_for_other_laws(tangential, lever_arm):
     """The f_t / 2 delta term of the displacement rule and the lever-rate terms, against DEM."""
     law = fricjam.ContactLaw(mu=0.5, tangential=tangential, lever_arm=lever_arm)
-    pk = fricjam.prepare(64, None, 1e-3, seed=5, law=law)
+    pk = fricjam.prepare(64, None, 1e-3, seed=6, law=law)
     assert pk.converged
+    # no pair may be within reach of touching: a gap that closes under one sign of the strain
+    # makes the response non-analytic (seed 5 of the mindlin/force packing has a gap of 8e-9)
+    assert smallest_gap(pk) > 1e3 * 1e-9
     exp = strain_experiment(pk, 1e-9, tolerances=Tolerances(force=1e-12, torque=1e-12))
     assert exp.contacts_changed == 0 and exp.would_slide == 0
     full = elastic_moduli(pk, "full")

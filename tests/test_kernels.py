@@ -59,7 +59,7 @@ def test_a_non_finite_force_stops_the_run_at_its_step():
 def test_prepare_reports_the_stage_of_a_non_finite_state(monkeypatch):
     import fricjam.protocol as protocol
 
-    monkeypatch.setattr(protocol, "_start", lambda n, law, pr, seed: coincident_pair_at(n, law))
+    monkeypatch.setattr(protocol, "_start", lambda n, law, *args: coincident_pair_at(n, law))
     with pytest.raises(NonFiniteError) as info:
         fricjam.prepare(30, 0.5, 1e-3, seed=0)
     assert info.value.stage == "inflate" and info.value.step >= 1

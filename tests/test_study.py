@@ -186,3 +186,23 @@ def _toml(d):
             lines.append(f"[{k}]")
             lines.extend(f"{kk} = {value(vv)}" for kk, vv in v.items())
     return "\n".join(lines) + "\n"
+
+
+def test_a_changed_protocol_reruns_every_task(tmp_path, monkeypatch):
+    """A resumed study never reuses packings of another recipe: the protocol version is part of
+    every task's (and packing's) identity.  (In-process, so that the changed version is seen.)"""
+    import fricjam.protocol
+    from fricjam.study import pending, prepare_root, run_task
+
+    study = load_study({**TINY, "mu": [1], "pressure": [1e-2], "realizations": 2})
+    prepare_root(study, tmp_path)
+    for t in study.tasks():
+        assert run_task(t, tmp_path)["status"] == "ok"
+    assert pending(study, tmp_path) == []
+    old = {t.packing_id for t in study.tasks()}
+    monkeypatch.setattr(fricjam.protocol, "PROTOCOL_VERSION", fricjam.protocol.PROTOCOL_VERSION + 1)
+    assert {t.packing_id for t in study.tasks()}.isdisjoint(old)
+    assert len(pending(study, tmp_path)) == 2  # every task runs again ...
+    for t in study.tasks():
+        run_task(t, tmp_path)
+    assert len(list((tmp_path / "packings").glob("*.h5"))) == 4  # ... on packings made anew

@@ -54,11 +54,16 @@ def gaps(engine):
 
 
 def fd_step(engine):
-    """Half the smallest overlap or open gap (at most 1e-6): moving one coordinate by h changes
-    a distance by at most h, so no contact opens or closes (jammed packings have near-contacts
-    with gaps ~1e-8).  Truncation error (h / delta)^2 <~ 1e-9 for overlaps >~ 1e-3; round-off
-    of positions ~10 is 1e-15 / h ~ 1e-7 relative at worst."""
-    return 0.5 * min(np.abs(gaps(engine)).min(), 1e-6)
+    """Half the smallest overlap or open gap (at most 1e-6), rounded down to a power of two.
+
+    Moving one coordinate by h changes a distance by at most h, so no contact opens or closes
+    (jammed packings have near-contacts and rattler contacts with gaps down to ~1e-11).
+    Truncation error (h / delta)^2 <~ 1e-9 for overlaps >~ 1e-3.  A power of two at least the
+    spacing of the positions' floats makes x +- h exact, so the step the kernel sees is h itself
+    even when h is ~1e-11 (a step of 3e-11 added to positions ~10 was off by ~1e-5)."""
+    h = 2.0 ** math.floor(math.log2(0.5 * min(np.abs(gaps(engine)).min(), 1e-6)))
+    assert h >= np.spacing(np.abs(engine.pos).max())
+    return h
 
 
 def stick(packing, rule):
@@ -136,9 +141,21 @@ def test_mobilized_contacts_and_generalized_isostaticity(frictional_packing):
 
 
 # -- stiffness = Jacobian of the force kernel -------------------------------------------------
+@pytest.fixture(scope="module")
+def fd_packing():
+    """A converged frictional packing (N = 64, mu = 0.3, p = 1e-3) whose smallest overlap or gap
+    is far above the float spacing of the positions.  A contact or gap of ~1e-11 (a rattler just
+    touching, as in some realizations) forces a finite-difference step so small that round-off of
+    the force, ~1e-16 / h, reaches the 1e-6 tolerance."""
+    pk = fricjam.prepare(64, 0.3, 1e-3, seed=6)
+    assert pk.converged
+    assert fd_step(pk.to_engine()) > 1e-8
+    return pk
+
+
 @pytest.mark.parametrize("rule", ["mindlin_rescale/force", "mindlin/force", "mindlin"])
-def test_full_matrix_is_the_jacobian_of_the_force_kernel(frictional_packing, rule):
-    pk = stick(frictional_packing, rule)
+def test_full_matrix_is_the_jacobian_of_the_force_kernel(fd_packing, rule):
+    pk = stick(fd_packing, rule)
     engine = pk.to_engine()
     k_fd = finite_difference_stiffness(engine, 3, fd_step(engine))
     full = dynamical_matrix(pk, "full", f_tol=0, remove_rattlers=False).stiffness.toarray()
@@ -149,11 +166,11 @@ def test_full_matrix_is_the_jacobian_of_the_force_kernel(frictional_packing, rul
 
 
 @pytest.mark.parametrize("lever_arm,poisson", [("radius", 0.0), ("proportional", 0.3), ("overlap", 0.25)])
-def test_jacobian_for_other_lever_arms_and_poisson_ratios(frictional_packing, lever_arm, poisson):
+def test_jacobian_for_other_lever_arms_and_poisson_ratios(fd_packing, lever_arm, poisson):
     """The h (lever-rate) term depends on the lever-arm rule and k_t / k_n on nu."""
     from dataclasses import replace
 
-    pk = stick(frictional_packing, "mindlin/force")
+    pk = stick(fd_packing, "mindlin/force")
     pk = pk.replace(law=replace(pk.law, lever_arm=lever_arm, poisson=poisson))
     engine = pk.to_engine()
     k_fd = finite_difference_stiffness(engine, 3, fd_step(engine))
@@ -189,7 +206,7 @@ def test_translational_block_is_the_hessian_of_the_hertz_energy(frictionless_pac
     # overlaps here are >= 3e-3 and gaps >= 1e-4: h = 1e-6 gives (h/delta)^2 ~ 1e-7 truncation
     # and eps U / h^2 ~ 1e-16 * 0.1 / 1e-12 = 1e-5 of a typical k_n ~ 1: well inside 1e-3
     h = 1e-6
-    assert fd_step(engine) > 0.49e-6  # no contact opens or closes
+    assert np.abs(gaps(engine)).min() > 2 * h  # no contact opens or closes
     hess = np.empty((size, size))
     eye = np.eye(size) * h
     for a in range(size):

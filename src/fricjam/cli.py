@@ -87,7 +87,9 @@ class Progress:
 
 
 def _cmd_pack(args):
+    from . import checkpoint
     from .contact import ContactLaw
+    from .engine import NonFiniteError, check_threads
     from .protocol import Protocol, Tolerances, prepare, validate
 
     law = ContactLaw(mu=args.mu, tangential=args.tangential, lever_arm=args.lever_arm)
@@ -95,12 +97,32 @@ def _cmd_pack(args):
                         max_steps=args.max_steps)
     tol = Tolerances()
     validate(args.n, args.mu, args.pressure, args.seed, protocol, tol, law)
+    if args.threads is not None:
+        check_threads(args.threads)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     progress = None if args.quiet else Progress(label=f"n={args.n} mu={args.mu:g} ")
     t0 = time.perf_counter()
-    packings = prepare(args.n, args.mu, list(args.pressure), args.seed, law=law, protocol=protocol,
-                       tolerances=tol, ladder=args.ladder, progress=progress)
+    common = dict(law=law, protocol=protocol, tolerances=tol, progress=progress,
+                  threads=args.threads)
+    try:
+        if args.ladder:  # one trajectory: no checkpoints
+            packings = prepare(args.n, args.mu, list(args.pressure), args.seed, ladder=True, **common)
+        else:
+            packings = []
+            for p in args.pressure:
+                path = out / packing_filename(args.n, args.mu, p, args.seed)
+                ckpt = None if args.no_checkpoint else path.with_name(path.name + ".checkpoint")
+                if ckpt is not None and ckpt.exists() and not args.quiet:
+                    print(f"resuming {path.name} from its checkpoint at step "
+                          f"{checkpoint.steps_done(ckpt):,d}", file=sys.stderr)
+                packings.append(prepare(args.n, args.mu, p, args.seed, checkpoint=ckpt,
+                                        checkpoint_every=args.checkpoint_every, **common))
+    except NonFiniteError as e:
+        if progress is not None:
+            progress.done()
+        print(f"fricjam pack: {e}; nothing written", file=sys.stderr)
+        return 3
     if progress is not None:
         progress.done()
     rows = []
@@ -120,6 +142,26 @@ def _cmd_pack(args):
         json.dump({"packings": rows, "wall": time.perf_counter() - t0}, sys.stdout, indent=2)
         print()
     return 0 if all(pk.converged for pk in packings) else 3
+
+
+def _stage_table(stages):
+    """Lines summarizing a preparation's stage records: steps and wall time per kind of stage,
+    then every stage in order."""
+    kinds = {}
+    for st in stages:
+        k = kinds.setdefault(st["stage"], [0, 0, 0.0])
+        k[0] += 1
+        k[1] += st["steps"]
+        k[2] += st["wall"]
+    total = sum(v[1] for v in kinds.values()) or 1
+    lines = ["  stages: " + "  ".join(f"{name} x{n} {steps:,d} steps ({100 * steps / total:.0f}%, "
+                                      f"{wall:.2f} s)" for name, (n, steps, wall) in kinds.items())]
+    for k, st in enumerate(stages):
+        p = "-" if st["p_ratio"] is None else f"{st['p_ratio']:.4g}"
+        note = f"  {st['note']}" if st["note"] else ""
+        lines.append(f"    {k:>3} {st['stage']:<8} {st['steps']:>9,d} steps {st['wall']:8.2f} s  "
+                     f"p/p_t {p}{note}")
+    return lines
 
 
 def _cmd_info(args):
@@ -147,7 +189,10 @@ def _cmd_info(args):
               f"dz={s['delta_z']:.4f}")
         print(f"  converged={s['converged']} ({c['reason']}): |p/p_t-1|={c['pressure_error']:.1e}  "
               f"force={c['force_residual']:.1e}  torque={c['torque_residual']:.1e}  "
-              f"kinetic={c['kinetic']:.1e}  steps={c['steps']}  wall={c['wall']:.2f}s")
+              f"kinetic={c['kinetic']:.1e}  steps={c['steps']}  wall={c['wall']:.2f}s  "
+              f"corrections={c['corrections']}  recoveries={c.get('recoveries', 0)}")
+        if c.get("stages"):
+            print("\n".join(_stage_table(c["stages"])))
         sens = s["sensitivity"]
         print("  z(f_tol): " + "  ".join(f"{t:g}:{z:.4f}" for t, z in sens["z"]) +
               "   n_m(mobilized_tol): " + "  ".join(f"{t:g}:{v:.4f}" for t, v in sens["n_m"]))
@@ -589,6 +634,13 @@ def build_parser():
     pk.add_argument("--relax", choices=RELAX_METHODS, default="fire", help="relaxation at fixed radii")
     pk.add_argument("--max-steps", type=_positive(int, "max-steps"), default=3_000_000,
                     help="step budget per packing (default 3e6)")
+    pk.add_argument("--threads", type=_positive(int, "threads"), default=None,
+                    help="threads of the time stepper (default: all cores from N = 5000 on, else "
+                    "1); the packing does not depend on it")
+    pk.add_argument("--checkpoint-every", type=_positive(float, "checkpoint-every"), default=300.0,
+                    help="seconds between checkpoints (default 300): a killed run started again "
+                    "resumes from FILE.h5.checkpoint to the same result")
+    pk.add_argument("--no-checkpoint", action="store_true", help="write no checkpoints")
     pk.add_argument("--quiet", action="store_true", help="no progress display")
     pk.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     pk.set_defaults(func=_cmd_pack)

@@ -308,6 +308,14 @@ class Engine:
             self.sc[S_DT] = control.c_dt / math.sqrt(rate)
         self.reset_fire(control, stop=False)
 
+    def reset_dt(self, control):
+        """Restart the time step of damped dynamics from the current stiffness (e.g. after FIRE,
+        whose steps are longer); a no-op before the first run, which starts it anyway."""
+        if self.sc[S_DT] == 0.0:
+            return
+        rate = max(self.sc[S_RATE], control.rate_floor)
+        self.sc[S_DT] = control.dt_fixed if control.dt_fixed > 0 else control.c_dt / math.sqrt(rate)
+
     def reset_fire(self, control, stop=True):
         """Start FIRE afresh: initial time step and mixing, and (``stop``) zero velocities."""
         if stop:
@@ -320,6 +328,40 @@ class Engine:
         self.sc[S_FIRE_AGE] = 0.0
         if control.mode != MODE_MD and control.dt_fixed <= 0:
             self.sc[S_DT] = self.sc[S_FIRE_DT]
+
+    #: the arrays of :meth:`snapshot`, beside the pair arrays
+    SNAPSHOT = ("pos", "vel", "theta", "omega", "force", "torque", "stiff", "du", "dth", "r0",
+                "radii", "xb", "cell", "sc")
+
+    def snapshot(self):
+        """Everything the next steps depend on, as a dict of arrays (copies) and scalars.
+
+        :meth:`from_snapshot` rebuilds an engine that continues bit for bit.
+        """
+        k = self.n_pairs
+        snap = {name: np.array(getattr(self, name)) for name in self.SNAPSHOT}
+        snap.update(pi=self.pi[:k].copy(), pj=self.pj[:k].copy(), hist=self.hist[:k].copy(),
+                    skin=np.float64(self.skin), shape=self.shape, density=np.float64(self.density))
+        return snap
+
+    @classmethod
+    def from_snapshot(cls, snap, law, threads=None):
+        """The engine of a :meth:`snapshot`, with the contact law ``law`` (not part of it)."""
+        r0 = np.asarray(snap["r0"], dtype=np.float64)
+        e = cls(snap["pos"], r0, snap["cell"], law, shape=str(snap["shape"]),
+                density=float(snap["density"]), skin=float(snap["skin"]) / (2.0 * r0.mean()),
+                threads=threads)
+        for name in cls.SNAPSHOT:
+            getattr(e, name)[...] = snap[name]
+        e.skin = float(snap["skin"])
+        e.cell_inv = np.linalg.inv(e.cell)
+        k = len(snap["pi"])
+        if k > len(e.pi):
+            e._allocate(int(k * 1.25) + 64)
+        e.pi[:k], e.pj[:k], e.hist[:k] = snap["pi"], snap["pj"], snap["hist"]
+        if e.threads > 1:
+            incidence(e.n, e.pi, e.pj, k, e.offsets, e.entries)
+        return e
 
     def rescaled(self):
         """A new engine with every length divided by the radius scale (mean diameter <D0>).

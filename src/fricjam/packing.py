@@ -41,6 +41,14 @@ class Convergence:
         "converged", or why not (e.g. "step budget exhausted").
     tolerances : dict
         The criteria in force.
+    recoveries : int
+        Re-inflations after the packing unjammed.
+    stages : list of dict
+        The preparation stage by stage, in order: ``stage`` ("inflate", "relax", "correct",
+        "confirm"), ``steps`` and ``wall`` [s] spent in it, ``p_ratio`` (p / p_target at its end)
+        and a ``note`` (which correction or recovery).  The steps add up to ``steps`` (for one
+        target; along a ladder, to the steps of this target).  Empty for packings made by
+        fricjam 0.1.
     """
 
     converged: bool
@@ -56,6 +64,8 @@ class Convergence:
     rattlers: int
     reason: str
     tolerances: dict = field(default_factory=dict)
+    recoveries: int = 0
+    stages: list = field(default_factory=list)
 
 
 @dataclass(frozen=True, eq=False)
@@ -249,14 +259,20 @@ class Packing:
                 if a.shape != b.shape or a.dtype != b.dtype or a.tobytes() != b.tobytes():
                     return False
             elif f.name == "convergence":
-                if {k: v for k, v in asdict(a).items() if k != "wall"} != \
-                        {k: v for k, v in asdict(b).items() if k != "wall"}:
+                if _without_wall(a) != _without_wall(b):
                     return False
             elif a != b:
                 return False
         return True
 
     __hash__ = None
+
+
+def _without_wall(conv):
+    """A Convergence as a dict without its wall-clock times (which differ between runs)."""
+    d = {k: v for k, v in asdict(conv).items() if k != "wall"}
+    d["stages"] = [{k: v for k, v in st.items() if k != "wall"} for st in d["stages"]]
+    return d
 
 
 def _jsonable(obj):

@@ -1,29 +1,59 @@
 """Preparation of jammed packings at a target pressure (``physics.md`` 2.4).
 
-:func:`prepare` follows the seed paper's recipe, with fricjam's stricter stopping rules:
+:func:`prepare` follows the seed paper's recipe, radius inflation under linear (background)
+damping to the target pressure, with fricjam's stricter stopping rules.  Its stages, each
+recorded with its steps and wall time in ``Packing.convergence.stages``:
 
 1. **Start.** Diameters from the size distribution (mean exactly 1), random sequential addition
    at packing fraction ``phi0`` in a periodic square box, grains at rest.
-2. **Inflate.** Damped dynamics (background drag ``gamma`` on v and omega) while all radii grow
-   as ``s(t) R0`` with pressure feedback: fast while the system is dilute, then
-   ``d ln s / dt = rate_slow (1 - p / p_target)``, deflating on overshoot, until p is within
-   ``inflate_tol`` of the target.
-3. **Relax and correct.** With the radii fixed, relax (FIRE by default, or the same damped
-   dynamics) until the force and torque residuals meet the tolerances; then, if p misses the
-   target by more than the pressure tolerance, rescale all radii by a tiny affine factor (a secant
-   step in ln s vs ln p) and relax again.
-4. **Confirm.** Keep relaxing for a window of steps; the packing is converged when every criterion
-   of :class:`Tolerances` holds at the end of the window and the force-bearing contact network
-   did not change over it.
-5. **Store.** Lengths are rescaled to mean diameter 1 (p / (E_eff <D>) and f_t / f_n are invariant),
-   the contact table is re-evaluated on the stored state and the diagnostics are measured on it.
+2. **inflate.** Damped dynamics (drag ``gamma`` on v and omega) while all radii grow as
+   ``s(t) R0`` with pressure feedback (:mod:`fricjam.integrate`: the linear feedback
+   ``d ln s / dt = rate_slow (1 - p / p_target)`` near the target, faster while the pressure is
+   below ``p_slow`` of it, deflating on overshoot, never more than ``grow_max`` target overlaps
+   per step) until p is within ``inflate_tol`` of the target.  For targets below ``p_liquid``
+   the liquid is first compressed at the rates of a ``p_liquid`` target, up to the packing
+   fraction ``phi_liquid``: the target's rates, quasi-static on the scale of its tiny overlap,
+   would spend most of the run compressing a liquid that relaxes on the drag time.
+3. **relax.** With the radii fixed, FIRE 2.0 (or the damped dynamics) until the force and torque
+   residuals meet the tolerances.  If the pressure falls below ``p_switch`` of the target, the
+   packing has unjammed: it is **recovered** by inflating again (stage 2), at most
+   ``max_recoveries`` times.
+4. **correct.** If p misses the target by more than the pressure tolerance, all radii are
+   rescaled by an affine factor and the packing relaxed again.  The step in ln s is Newton's,
+   ``(ln p_target - ln p) / (d ln p / d ln s)``, with the stiffness measured on the packing (the
+   secant through the last two relaxed states; before there are two, the affine Hertz estimate
+   ``1.5 <R_i + R_j> / <delta>``, which overestimates it and so undershoots), and it is kept
+   inside the bracket of the last relaxed scales above and below the target (bisection when
+   Newton leaves it).  A correction after which the packing unjams is recovered from as in
+   stage 3, and the record says so.
+5. **confirm.** One window of relaxation steps at the end: the packing is converged when every
+   criterion of :class:`Tolerances` holds at its end and the force-bearing network did not change
+   over it; otherwise back to stage 3.
+6. **Store.** Lengths are rescaled to mean diameter 1 (p / (E_eff <D>) and f_t / f_n are
+   invariant), the contact table is re-evaluated on the stored state and the diagnostics are
+   measured on it.
 
-A packing that exhausts ``max_steps`` is returned with ``convergence.converged = False`` and the
-reason; it is never passed off as converged.  With ``ladder=True`` one trajectory visits several
-ascending target pressures and records a packing at each (cheaper, but frictional packings are
-history dependent, so the result differs from independent preparation).
+A packing that exhausts ``max_steps``, ``max_corrections`` or ``max_recoveries`` is returned with
+``convergence.converged = False`` and the reason; it is never passed off as converged.  A
+position or force that stops being finite raises :class:`fricjam.engine.NonFiniteError` naming
+the step and stage.  With ``ladder=True`` one trajectory visits several ascending target pressures
+and records a packing at each (cheaper, but frictional packings are history dependent, so the
+result differs from independent preparation).
+
+The trajectory is a function of the engine's arrays and of a small JSON-able record of the
+stage machine (:class:`Preparation`), so a preparation can be checkpointed between chunks of
+steps and resumed to the same bits (:func:`prepare` with ``checkpoint=``).
+
+**Protocol versions.** :data:`PROTOCOL_VERSION` numbers the recipe; it is stored with every
+packing and is part of every study task's identity, so that a study never mixes packings of two
+recipes.  Version 1 (fricjam 0.1) inflated at ``rate_fast`` up to 1 % of the target pressure and
+at the feedback rate above it, used ``c_dt = 0.15``, FIRE 1.0 with ``c_fire = 0.5`` and secant
+corrections without a bracket, and gave up when the packing unjammed repeatedly; it did not reach
+p <~ 1e-6.  Version 2 (this one) changes the trajectory, and ``benchmarks/compare_protocols.py``
+shows that z, phi and the mobilized fraction are statistically unchanged (benchmarks/README.md).
 """
 
+import json
 import math
 import time
 from dataclasses import asdict, dataclass, fields
@@ -35,11 +65,13 @@ from . import box as _box
 from .contact import ContactLaw, hertz
 from .engine import Engine, NonFiniteError, random_sequential_addition
 from .grains import DISTRIBUTIONS, check_shape, diameters, masses
-from .integrate import MODE_FIRE, MODE_MD, Control
+from .integrate import INFLATE_RAMP, MODE_FIRE, MODE_MD, Control
 from .network import force_bearing, rattlers
 from .packing import Convergence, Packing
 
 RELAX_METHODS = ("fire", "damped")
+#: version of the preparation recipe (see the module docstring)
+PROTOCOL_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -95,20 +127,31 @@ class Protocol:
     gamma_rot : float or None
         Drag rate on omega [1/t0]; None: same as the translational rate.
     rate_fast : float
-        Inflation rate d ln s / dt while p < p_switch p_target [1/t0].
+        Largest inflation rate d ln s / dt [1/t0].
     rate_slow : float or None
         Feedback gain near the target [1/t0]; None: ``slow_factor * delta_t * w0`` with the
         target overlap delta_t = (1.4 p)^(2/3) (the quasi-static condition of ``physics.md`` 2.4).
     slow_factor : float
         See ``rate_slow``.
+    p_slow : float
+        Below ``p_slow`` of the target pressure the inflation rate grows as 1 / p, up to
+        ``rate_fast`` (:mod:`fricjam.integrate`).
+    grow_max : float
+        Largest growth of ln s in one step, in units of the target overlap delta_t.
+    p_liquid, phi_liquid : float
+        Below the target ``p_liquid``, the inflation runs at the rates of a ``p_liquid`` target
+        up to the packing fraction ``phi_liquid`` (below jamming at every mu: phi_J >= 0.76), and
+        at the target's rates from there: far from jamming the liquid relaxes on the drag time,
+        so its compression need not be quasi-static on the scale of the (tiny) target overlap.
     p_switch : float
-        Fraction of the target pressure below which inflation is fast.
+        Fraction of the target pressure below which a relaxed packing counts as unjammed.
     inflate_tol : float
         The inflation stage ends once |p / p_target - 1| < inflate_tol.
     relax : {"fire", "damped"}
-        Relaxation at fixed radii: FIRE (Bitzek et al. 2006) or the damped dynamics.
+        Relaxation at fixed radii: FIRE 2.0 (Guenole et al. 2020) or the damped dynamics.
     c_dt : float
-        Time step dt = c_dt / sqrt(max_i sum_c (k_n + k_t/c_I) / m_i) of the damped dynamics.
+        Time step dt = c_dt / sqrt(max_i sum_c (k_n + k_t/c_I) / m_i) of the damped dynamics:
+        ``omega_max dt`` of the stiffest mode (:mod:`fricjam.integrate`), stable below 2.
     c_fire : float
         Largest FIRE time step, in the same form.
     skin : float
@@ -119,6 +162,8 @@ class Protocol:
         Step budget per packing (per target along a ladder).
     max_corrections : int
         Largest number of affine pressure corrections.
+    max_recoveries : int
+        Largest number of re-inflations of a packing that unjammed.
     """
 
     phi0: float = 0.4
@@ -133,15 +178,20 @@ class Protocol:
     rate_fast: float = 1e-3
     rate_slow: float | None = None
     slow_factor: float = 0.05
+    p_slow: float = 1.0
+    grow_max: float = 0.1
+    p_liquid: float = 1e-4
+    phi_liquid: float = 0.7
     p_switch: float = 0.01
     inflate_tol: float = 0.02
     relax: str = "fire"
-    c_dt: float = 0.15
-    c_fire: float = 0.5
+    c_dt: float = 0.5
+    c_fire: float = 1.0
     skin: float = 0.25
     chunk: int = 500
     max_steps: int = 3_000_000
-    max_corrections: int = 40
+    max_corrections: int = 200
+    max_recoveries: int = 100
 
     def __post_init__(self):
         check_shape(self.shape)
@@ -152,15 +202,19 @@ class Protocol:
         if not (0 < self.phi0 < 0.6):
             raise ValueError(f"phi0 must be in (0, 0.6) for random sequential addition, got {self.phi0!r}")
         positive = ("dmin", "dmax", "size_ratio", "gamma_factor", "rate_fast", "slow_factor",
-                    "p_switch", "inflate_tol", "c_dt", "c_fire", "skin", "chunk", "max_steps")
+                    "p_slow", "grow_max", "p_liquid", "phi_liquid", "p_switch", "inflate_tol", "c_dt", "c_fire", "skin",
+                    "chunk", "max_steps", "max_corrections", "max_recoveries")
         for name in positive + ("gamma", "gamma_rot", "rate_slow"):
             v = getattr(self, name)
             if v is None and name not in positive:
                 continue
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"protocol parameter {name} must be a positive number, got {v!r}")
-        if self.c_dt >= 1 or self.c_fire >= 1:
-            raise ValueError("c_dt and c_fire must be below 1 (velocity Verlet stability)")
+        if self.c_dt >= 2 or self.c_fire >= 2:
+            raise ValueError(f"c_dt and c_fire must be below 2 (velocity Verlet stability: omega_max "
+                             f"dt < 2), got c_dt={self.c_dt!r}, c_fire={self.c_fire!r}")
+        if self.p_slow > 1:
+            raise ValueError(f"p_slow must be in (0, 1], got {self.p_slow!r}")
 
 
 def _check_target(pressure):
@@ -210,26 +264,43 @@ def _w0(p):
     return 1.5 * p ** (1.0 / 6.0)
 
 
-def _control(engine, protocol, p_target, law, mode, inflate):
-    """Kernel control numbers for the current state (rates in 1/t0 of the current <D>)."""
+def target_overlap(p):
+    """Typical contact overlap at pressure p, delta_t = (1.4 p)^(2/3) [<D>] (``physics.md`` 3)."""
+    return (1.4 * p) ** (2.0 / 3.0)
+
+
+def _control(engine, protocol, p_target, law, mode, inflate, p_drive=None):
+    """Kernel control numbers for the current state (rates in 1/t0 of the current <D>).
+
+    ``p_drive`` (default ``p_target``) is the pressure the inflation rates are set for and fed
+    back on: ``max(p_target, p_liquid)`` while the liquid is compressed (stage 2 of the module
+    docstring); the drag and the time-step floor always follow the target.
+    """
     s = engine.scale
     w0 = _w0(p_target) / s  # 1 / time in current units (t0 grows with <D> = s)
     gamma = (protocol.gamma / s if protocol.gamma is not None else protocol.gamma_factor * w0)
     gamma_r = protocol.gamma_rot / s if protocol.gamma_rot is not None else gamma
-    delta_t = (1.4 * p_target) ** (2.0 / 3.0)
+    delta_t = target_overlap(p_target)
+    p_drive = p_target if p_drive is None else p_drive
     rate_slow = protocol.rate_slow if protocol.rate_slow is not None else \
-        protocol.slow_factor * delta_t * _w0(p_target)
+        protocol.slow_factor * target_overlap(p_drive) * _w0(p_drive)
     # stiffness floor for dt in the dilute state: a mean grain (R = s/2, R* = s/4) with 4 contacts
     # at the target overlap, from the contact law itself
     m = masses(np.array([0.5 * s]), engine.shape, engine.density)[0][0]
     k = hertz(delta_t * s, 0.25 * s, law.params())[1]
     rate_floor = 4 * k * (1 + law.kt_ratio * engine.inv_ci) / m
     fire = mode == MODE_FIRE
+    # FIRE 2.0 (Guenole et al. 2020, table 1): N_delay 20, f_inc 1.1, f_dec 0.5, alpha_start
+    # 0.25, f_alpha 0.99, dt_min 0.02 dt_MD, inertia correction, initial delay
     return Control(mode=mode, gamma=0.0 if fire else gamma, gamma_r=0.0 if fire else gamma_r,
                    dt_fixed=0.0, c_dt=protocol.c_dt, c_fire=protocol.c_fire, rate_floor=rate_floor,
-                   skin=engine.skin, inflate=inflate, p_target=p_target, p_switch=protocol.p_switch,
+                   skin=engine.skin, inflate=inflate, p_target=p_drive, p_switch=protocol.p_switch,
                    rate_fast=protocol.rate_fast, rate_slow=rate_slow,
-                   fire_nmin=5, fire_finc=1.1, fire_fdec=0.5, fire_alpha0=0.1, fire_falpha=0.99)
+                   fire_nmin=20, fire_finc=1.1, fire_fdec=0.5, fire_alpha0=0.25, fire_falpha=0.99,
+                   inflation=INFLATE_RAMP, p_slow=protocol.p_slow,
+                   grow_max=protocol.grow_max * target_overlap(p_drive), fire_dtmin=0.02,
+                   fire_backtrack=True,
+                   fire_delay=True)
 
 
 def residuals(engine, p_target, frictional, contacts=None):
@@ -268,106 +339,299 @@ def residuals(engine, p_target, frictional, contacts=None):
     }
 
 
-def _meets(res, tol, pressure=True):
-    ok = res["force_residual"] < tol.force and res["torque_residual"] < tol.torque
-    return ok and (not pressure or res["pressure_error"] < tol.pressure)
+def _balanced(res, tol):
+    """Force and torque residuals within the tolerances."""
+    return res["force_residual"] < tol.force and res["torque_residual"] < tol.torque
 
 
-class _Budget(Exception):
-    pass
+def _converged(res, tol):
+    return _balanced(res, tol) and res["pressure_error"] < tol.pressure and res["kinetic"] < tol.kinetic
 
 
-class _Run:
-    """One preparation trajectory (shared by independent preparation and the ladder)."""
+class Preparation:
+    """One preparation trajectory toward one target pressure: the stages of the module docstring,
+    a chunk of steps at a time.
 
-    def __init__(self, engine, law, protocol, tol, progress):
-        self.engine, self.law, self.protocol, self.tol = engine, law, protocol, tol
+    Everything the trajectory depends on is the engine's arrays and :attr:`record`, a dict of
+    numbers, strings and lists (JSON-able), so that :meth:`fricjam.checkpoint.save` of both
+    resumes it bit for bit.
+
+    Parameters
+    ----------
+    engine : Engine
+        The state to continue (advanced in place).
+    law : ContactLaw
+    protocol : Protocol
+    tolerances : Tolerances
+    p_target : float
+    progress : callable, optional
+        ``progress(stage=..., steps=..., pressure=..., p_target=..., residual=...)`` after every
+        chunk.
+    record : dict, optional
+        The record of an interrupted preparation of this engine (from a checkpoint).
+    """
+
+    def __init__(self, engine, law, protocol, tolerances, p_target, progress=None, record=None):
+        self.engine, self.law, self.protocol, self.tol = engine, law, protocol, tolerances
+        self.p_target = float(p_target)
         self.progress = progress
         self.relax_mode = MODE_FIRE if protocol.relax == "fire" else MODE_MD
-        self.limit = 0
+        self.record = record if record is not None else {
+            "p_target": self.p_target, "start": engine.steps, "stage": "inflate", "stages": [],
+            "corrections": 0, "recoveries": 0, "up": 0.0, "lo": None, "hi": None, "relaxed": [],
+            "window": 0, "network": None, "finished": False, "stable": False, "reason": "",
+            "wall": 0.0, "drive": protocol.p_liquid if self.p_target < protocol.p_liquid else None}
+        if record is None:
+            self._open("inflate", "the liquid" if self.record["drive"] else "")
 
-    def steps(self, n, control, stage, p_target):
-        e = self.engine
-        if e.steps >= self.limit:
-            raise _Budget
+    # -- the record ------------------------------------------------------------------------------
+    @property
+    def finished(self):
+        return self.record["finished"]
+
+    @property
+    def stage(self):
+        return self.record["stage"]
+
+    def _close(self):
+        """Record the pressure at the end of the current stage."""
+        if self.record["stages"]:
+            self.record["stages"][-1]["p_ratio"] = self.engine.pressure / self.p_target
+
+    def _open(self, stage, note=""):
+        """Close the current stage record (unless done) and start ``stage``."""
+        r = self.record
+        if r["stages"] and r["stages"][-1]["p_ratio"] is None:
+            self._close()
+        r["stage"] = stage
+        r["stages"].append({"stage": stage, "steps": 0, "wall": 0.0, "p_ratio": None,
+                            "note": note})
+        if stage in ("relax", "correct"):
+            self.engine.reset_fire(self._ctl(self.relax_mode, False))
+        elif stage == "inflate":
+            self.engine.reset_dt(self._ctl(MODE_MD, True))
+
+    def _finish(self, reason, stable=False):
+        r = self.record
+        self._close()
+        r["finished"], r["stable"], r["reason"] = True, bool(stable), reason
+
+    def _ctl(self, mode, inflate):
+        return _control(self.engine, self.protocol, self.p_target, self.law, mode, inflate,
+                        self.record["drive"] if inflate else None)
+
+    # -- running -----------------------------------------------------------------------------
+    def run(self, every=None, on_checkpoint=None):
+        """Advance until finished; call ``on_checkpoint(self)`` every ``every`` seconds of wall
+        time (at a chunk boundary)."""
+        last = time.perf_counter()
+        while not self.finished:
+            self.advance()
+            if on_checkpoint is not None and time.perf_counter() - last >= every:
+                on_checkpoint(self)
+                last = time.perf_counter()
+        return self
+
+    def advance(self):
+        """Run one chunk of the current stage and take the transition it calls for."""
+        e, pr, r = self.engine, self.protocol, self.record
+        used = e.steps - r["start"]
+        if used >= pr.max_steps:
+            self._finish(f"step budget of {pr.max_steps} steps exhausted during stage {self.stage!r}")
+            return
+        stage = self.stage
+        if stage == "inflate":
+            ctl = self._ctl(MODE_MD, True)
+        else:
+            ctl = self._ctl(self.relax_mode, False)
+        n = min(pr.chunk, pr.max_steps - used)
+        if stage == "confirm":
+            n = min(n, self.tol.window - r["window"])
+        t0, s0 = time.perf_counter(), e.steps
         try:
-            e.run(min(n, self.limit - e.steps), control)
+            e.run(n, ctl)
         except NonFiniteError as err:
             err.stage = stage
             raise
+        now = r["stages"][-1]
+        now["steps"] += e.steps - s0
+        dt = time.perf_counter() - t0
+        now["wall"] += dt
+        r["wall"] += dt
         if self.progress is not None:
-            self.progress(stage=stage, steps=e.steps, pressure=e.pressure, p_target=p_target,
+            self.progress(stage=stage, steps=e.steps, pressure=e.pressure, p_target=self.p_target,
                           residual=float(np.sqrt(np.max(np.sum(e.force**2, axis=1)))) /
                           max(e.pressure * e.mean_diameter, 1e-300))
+        getattr(self, "_after_" + stage)()
 
-    def inflate(self, p_target):
-        e, pr = self.engine, self.protocol
-        while True:
-            ctl = _control(e, pr, p_target, self.law, MODE_MD, True)
-            self.steps(pr.chunk, ctl, "inflate", p_target)
-            if abs(e.pressure / p_target - 1) < pr.inflate_tol:
+    def _after_inflate(self):
+        r, p = self.record, self.engine.pressure
+        if r["drive"] is not None:
+            if self.engine.packing_fraction() >= self.protocol.phi_liquid:
+                r["drive"] = None
+                self._open("inflate", "at the target's rates")
+        elif abs(p / self.p_target - 1) < self.protocol.inflate_tol:
+            self._open("relax")
+
+    def _after_relax(self):
+        e, r, tol = self.engine, self.record, self.tol
+        jammed = e.pressure >= self.protocol.p_switch * self.p_target
+        if jammed:
+            res = residuals(e, self.p_target, self.law.frictional)
+            if not _balanced(res, tol):
                 return
+            if res["pressure_error"] < tol.pressure:
+                r["network"] = sorted(res["network"])
+                r["window"] = 0
+                self._open("confirm")
+                return
+        where = r["stages"][-1]["note"] or self.stage
+        if not jammed:
+            r["recoveries"] += 1
+            if r["recoveries"] > self.protocol.max_recoveries:
+                self._finish(f"contact network lost during {where} (p/p_target = "
+                             f"{e.pressure / self.p_target:.3g}); {self.protocol.max_recoveries} "
+                             "recoveries exhausted")
+                return
+        if r["corrections"] >= self.protocol.max_corrections:
+            self._finish(f"{r['corrections']} pressure corrections exhausted "
+                         f"(p/p_target = {e.pressure / self.p_target:.6g})")
+            return
+        self._close()
+        e.set_scale(math.exp(self._next_log_scale(jammed)))
+        r["corrections"] += 1
+        note = f"correction {r['corrections']}"
+        if not jammed:
+            note += f", recovery {r['recoveries']}: contact network lost during {where}"
+        self._open("correct", note)
 
-    def relax(self, p_target, until):
-        """Relax at fixed radii until ``until(residuals)`` holds or the packing unjams
-        (p < p_switch p_target); return the residuals."""
-        e, pr = self.engine, self.protocol
-        ctl = _control(e, pr, p_target, self.law, self.relax_mode, False)
-        e.reset_fire(ctl)
-        while True:
-            self.steps(pr.chunk, ctl, "relax", p_target)
-            res = residuals(e, p_target, self.law.frictional)
-            if until(res) or e.pressure < pr.p_switch * p_target:
-                return res
+    _after_correct = _after_relax
 
-    def converge(self, p_target):
-        """Stages 2-4; returns (residuals, corrections, stable)."""
-        e, tol, pr = self.engine, self.tol, self.protocol
-        corrections = 0
-        while True:
-            self.inflate(p_target)
-            history = []  # (ln s, ln p) of force-balanced states
-            while True:
-                res = self.relax(p_target, lambda r: _meets(r, tol, pressure=False))
-                if e.pressure < pr.p_switch * p_target:
-                    break  # not jammed after all: inflate again
-                if res["pressure_error"] >= tol.pressure:
-                    if corrections >= pr.max_corrections:
-                        return res, corrections, False
-                    history.append((math.log(e.scale), math.log(e.pressure)))
-                    e.set_scale(math.exp(self._next_log_scale(history, p_target)))
-                    corrections += 1
-                    continue
-                # window: the criteria and the network must persist
-                net = res["network"]
-                ctl = _control(e, pr, p_target, self.law, self.relax_mode, False)
-                done = 0
-                while done < tol.window:
-                    k = min(pr.chunk, tol.window - done)
-                    self.steps(k, ctl, "confirm", p_target)
-                    done += k
-                res = residuals(e, p_target, self.law.frictional)
-                if _meets(res, tol) and res["network"] == net and res["kinetic"] < tol.kinetic:
-                    return res, corrections, True
+    def _after_confirm(self):
+        e, r, tol = self.engine, self.record, self.tol
+        r["window"] = r["stages"][-1]["steps"]
+        if r["window"] < tol.window:
+            return
+        res = residuals(e, self.p_target, self.law.frictional)
+        if _converged(res, tol) and sorted(res["network"]) == r["network"]:
+            self._finish("converged", stable=True)
+        else:
+            self._open("relax", "the confirmation window failed")
 
-    def _next_log_scale(self, history, p_target):
-        ls, lp = history[-1]
-        c = self.engine.contacts()
-        bearing = force_bearing(c["f_n"])
-        delta = c["overlap"][bearing].mean()
-        rsum = (self.engine.radii[c["pairs"][bearing, 0]] + self.engine.radii[c["pairs"][bearing, 1]]).mean()
-        slope = 1.5 * rsum / delta  # affine estimate of d ln p / d ln s (p ~ delta^(3/2))
-        if len(history) >= 2:
-            ls0, lp0 = history[-2]
-            if ls != ls0:
-                secant = (lp - lp0) / (ls - ls0)
-                if 0.2 * slope < secant < 5 * slope:
-                    slope = secant
-        return ls + (math.log(p_target) - lp) / slope
+    def _next_log_scale(self, jammed):
+        """The next radius scale (ln s) after a relaxed state: Newton's step from the measured
+        stiffness, accelerated while the target is not yet reached from below, kept inside the
+        bracket of relaxed scales below and above the target.
+
+        * Jammed: Newton's step ``(ln p_target - ln p) / slope``, the slope d ln p / d ln s being
+          the secant through the last two relaxed jammed states, or before there are two the
+          affine Hertz estimate ``1.5 <R_i + R_j> / <delta>`` (an overestimate: its steps fall
+          short).  Going down, the slope is never below the affine one, so the packing is
+          approached from above and not unjammed by an overshoot.
+        * Unjammed (recovered from): an up-step of one target overlap delta_t.  If it unjammed
+          again on its way back up to a jammed scale, that scale is dropped from the bracket.
+        * An up-step that follows an up-step which fell short is at least twice as long: an
+          annealing packing (whose relaxation eats the compression) or one that keeps unjamming
+          is pushed until it is bracketed.
+        * The step never crosses a bracket bound; it stops halfway instead (bisection).
+        """
+        e, r = self.engine, self.record
+        ls = math.log(e.scale)
+        above = jammed and e.pressure > self.p_target
+        if above:
+            r["hi"] = ls
+            if r["lo"] is not None and r["lo"] >= ls:
+                r["lo"] = None
+        else:
+            r["lo"] = ls
+            if r["hi"] is not None and r["hi"] <= ls:
+                r["hi"] = None
+        if jammed:
+            lp = math.log(e.pressure)
+            c = e.contacts()
+            bearing = force_bearing(c["f_n"])
+            delta = c["overlap"][bearing].mean()
+            rsum = (e.radii[c["pairs"][bearing, 0]] + e.radii[c["pairs"][bearing, 1]]).mean()
+            slope = 1.5 * rsum / delta  # affine estimate of d ln p / d ln s (p ~ delta^(3/2))
+            if r["relaxed"]:
+                ls0, lp0 = r["relaxed"][-1]
+                if ls != ls0:
+                    secant = (lp - lp0) / (ls - ls0)
+                    # down, never softer than affine: a step that falls short from above is
+                    # safe, one that overshoots unjams the packing
+                    if 0.02 * slope < secant < 2 * slope and (not above or secant > slope):
+                        slope = secant
+            r["relaxed"] = [[ls, lp]]
+            step = (math.log(self.p_target) - lp) / slope
+        else:
+            r["relaxed"] = []  # the secant must not span an unjamming
+            step = target_overlap(self.p_target)
+            if r["up"] > 0 and r["hi"] is not None:
+                # the packing unjammed again on its way back to a scale where it was jammed:
+                # it has rearranged, and that scale no longer brackets the target
+                r["hi"] = None
+        if step > 0 and r["up"] > 0:
+            step = max(step, 2.0 * r["up"])
+        r["up"] = step if step > 0 else 0.0
+        new = ls + step
+        if r["hi"] is not None and new >= r["hi"]:
+            new = 0.5 * (ls + r["hi"])
+        if r["lo"] is not None and new <= r["lo"]:
+            new = 0.5 * (ls + r["lo"])
+        return new
+
+    # -- the result -------------------------------------------------------------------------
+    def packing(self, seed, meta):
+        """The finished trajectory as a :class:`Packing` (lengths in <D> = 1)."""
+        return _to_packing(self.engine, self, self.p_target, seed, meta)
 
 
-def prepare(n, mu, pressure, seed=0, *, law=None, protocol=None, tolerances=None, ladder=False,
-            progress=None):
+def relax(engine, law, protocol, tolerances, p_ref, max_steps, progress=None):
+    """Relax an engine at fixed radii to the force and torque tolerances (FIRE 2.0 or damped, as
+    the protocol says): the relaxation stage of :func:`prepare`, on its own.
+
+    Parameters
+    ----------
+    engine : Engine
+        Advanced in place.
+    law : ContactLaw
+        The law the engine runs (for the rattler rule).
+    protocol : Protocol
+    tolerances : Tolerances
+        Only ``force`` and ``torque`` are used.
+    p_ref : float
+        Reference pressure of the packing: it sets the time scales, and a relaxation that falls
+        below ``protocol.p_switch * p_ref`` has unjammed.
+    max_steps : int
+        Step budget.
+    progress : callable, optional
+        As in :func:`prepare`.
+
+    Returns
+    -------
+    dict or None
+        The :func:`residuals` of the relaxed state, or None if the budget ran out or the packing
+        unjammed.
+    """
+    mode = MODE_FIRE if protocol.relax == "fire" else MODE_MD
+    ctl = _control(engine, protocol, p_ref, law, mode, False)
+    engine.reset_fire(ctl)
+    start = engine.steps
+    while engine.steps - start < max_steps:
+        engine.run(min(protocol.chunk, max_steps - (engine.steps - start)), ctl)
+        if progress is not None:
+            progress(stage="relax", steps=engine.steps, pressure=engine.pressure, p_target=p_ref,
+                     residual=math.nan)
+        if engine.pressure < protocol.p_switch * p_ref:
+            return None
+        res = residuals(engine, p_ref, law.frictional)
+        if _balanced(res, tolerances):
+            return res
+    return None
+
+
+def prepare(n, mu=None, pressure=None, seed=0, *, law=None, protocol=None, tolerances=None,
+            ladder=False, progress=None, checkpoint=None, checkpoint_every=300.0, threads=None):
     """Make jammed packings of frictional grains at target pressures.
 
     Parameters
@@ -391,31 +655,67 @@ def prepare(n, mu, pressure, seed=0, *, law=None, protocol=None, tolerances=None
     progress : callable, optional
         Called after every chunk of steps as ``progress(stage=..., steps=..., pressure=...,
         p_target=..., residual=...)``.
+    checkpoint : str or path-like, optional
+        A checkpoint file (one target pressure, no ladder): if it exists, the preparation resumes
+        from it (it must be of the same preparation); while running, it is rewritten atomically
+        every ``checkpoint_every`` seconds, and deleted at the end.  Same bits as a run without
+        interruption.
+    checkpoint_every : float
+        Seconds of wall time between checkpoints.
+    threads : int, optional
+        Threads of the time stepper (default: :func:`fricjam.engine.default_threads`); the
+        result does not depend on it.
 
     Returns
     -------
     Packing or list of Packing
         One packing per target pressure (a list if ``pressure`` is a sequence), in the order given.
+
+    Raises
+    ------
+    NonFiniteError
+        If a position, force or torque stops being finite (with the step and stage).
     """
+    from . import checkpoint as _checkpoint
+
+    if pressure is None:
+        raise ValueError("pressure is required (a target p / (E_eff <D>), or a list of them)")
     protocol = Protocol() if protocol is None else protocol
     tolerances = Tolerances() if tolerances is None else tolerances
     law, targets = validate(n, mu, pressure, seed, protocol, tolerances, law)
     single = np.ndim(pressure) == 0
+    if checkpoint is not None and (ladder or not single):
+        raise ValueError("checkpoint needs one target pressure and no ladder (prepare the "
+                         "targets one by one, each with its own checkpoint file)")
+    if not (isinstance(checkpoint_every, (int, float)) and checkpoint_every >= 0):
+        raise ValueError(f"checkpoint_every must be a number of seconds >= 0, got {checkpoint_every!r}")
 
-    meta = {"protocol": asdict(protocol), "tolerances": asdict(tolerances), "ladder": bool(ladder)}
+    meta = {"protocol": asdict(protocol), "tolerances": asdict(tolerances), "ladder": bool(ladder),
+            "version": PROTOCOL_VERSION}
+    start = lambda: _start(n, law, protocol, seed, threads)  # noqa: E731
+    if checkpoint is not None:
+        ident = {"n": n, "law": law.to_dict(), "p_target": targets[0], "seed": int(seed), **meta}
+        prep = _checkpoint.resume(checkpoint, ident, law, protocol, tolerances, progress, threads)
+        if prep is None:
+            prep = Preparation(start(), law, protocol, tolerances, targets[0], progress)
+        prep.run(checkpoint_every, lambda p: _checkpoint.save(checkpoint, p, ident))
+        pk = prep.packing(seed, meta)
+        _checkpoint.remove(checkpoint)
+        return pk
     if ladder:
         order = np.argsort(targets, kind="stable")
-        run = _Run(_start(n, law, protocol, seed), law, protocol, tolerances, progress)
+        engine = start()
         out = [None] * len(targets)
         for k in order:
-            out[k] = _make_one(run, targets[k], seed, meta)
+            prep = Preparation(engine, law, protocol, tolerances, targets[k], progress).run()
+            out[k] = prep.packing(seed, meta)
     else:
-        out = [_make_one(_Run(_start(n, law, protocol, seed), law, protocol, tolerances, progress),
-                         p, seed, meta) for p in targets]
+        out = [Preparation(start(), law, protocol, tolerances, p, progress).run().packing(seed, meta)
+               for p in targets]
     return out[0] if single else out
 
 
-def _start(n, law, protocol, seed):
+def _start(n, law, protocol, seed, threads=None):
     """The random dilute start: diameters, random sequential addition at phi0."""
     rng = np.random.default_rng(seed)
     d = diameters(n, rng, protocol.distribution, protocol.dmin, protocol.dmax, protocol.size_ratio)
@@ -426,43 +726,32 @@ def _start(n, law, protocol, seed):
     if placed < n:
         raise RuntimeError(f"random sequential addition placed only {placed} of {n} grains at "
                            f"phi0={protocol.phi0}; lower phi0")
-    return Engine(pos, r0, _box.square(side), law, shape=protocol.shape, skin=protocol.skin)
+    return Engine(pos, r0, _box.square(side), law, shape=protocol.shape, skin=protocol.skin,
+                  threads=threads)
 
 
-def _make_one(run, p_target, seed, meta):
-    e = run.engine
-    t0 = time.perf_counter()
-    start_steps = e.steps
-    run.limit = start_steps + run.protocol.max_steps
-    reason = "converged"
-    corrections, stable = 0, False
-    try:
-        run.inflate(p_target)
-        res, corrections, stable = run.converge(p_target)
-        if not stable:
-            reason = "pressure corrections exhausted"
-    except _Budget:
-        reason = f"step budget of {run.protocol.max_steps} steps exhausted"
-    return _to_packing(e, run, p_target, seed, meta, reason, corrections, stable,
-                       time.perf_counter() - t0)
-
-
-def _to_packing(e, run, p_target, seed, meta, reason, corrections, stable, wall):
+def _to_packing(e, prep, p_target, seed, meta):
     """Rescale the engine state to <D> = 1 and freeze it into a Packing with diagnostics."""
+    r = prep.record
     s = e.scale
     final = e.rescaled()
     c = final.contacts()
     res = residuals(final, p_target, e.law.frictional, c)
-    tol = run.tol
-    converged = bool(stable and _meets(res, tol) and res["kinetic"] < tol.kinetic)
+    tol = prep.tol
+    stable = r["stable"]
+    converged = bool(stable and _converged(res, tol))
+    reason = r["reason"]
     if stable and not converged:
         reason = "criteria lost in the final rescale"
+    stages = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+               for k, v in st.items()} for st in r["stages"]]
     conv = Convergence(
         converged=converged, pressure_error=res["pressure_error"],
         force_residual=res["force_residual"], torque_residual=res["torque_residual"],
         kinetic=res["kinetic"], network_stable=bool(stable), steps=int(e.steps),
-        time=float(e.time / s), wall=float(wall), corrections=int(corrections),
-        rattlers=res["rattlers"], reason=reason, tolerances=meta["tolerances"])
+        time=float(e.time / s), wall=float(r["wall"]), corrections=int(r["corrections"]),
+        rattlers=res["rattlers"], reason=reason, tolerances=meta["tolerances"],
+        recoveries=int(r["recoveries"]), stages=stages)
     return Packing(
         positions=final.pos, radii=final.radii, cell=final.cell, angles=final.theta,
         velocities=final.vel, angular_velocities=final.omega, contact_pairs=c["pairs"],

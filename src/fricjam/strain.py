@@ -148,7 +148,7 @@ def strain_experiment(packing, eps=None, *, mobilized="stick", tolerances=None, 
         For bad input, or if a relaxation misses the tolerances (budget exhausted, or the
         strained packing unjammed).
     """
-    from .protocol import Protocol, Tolerances, _Budget, _meets, _Run, residuals
+    from .protocol import Protocol, Tolerances, relax, residuals
 
     if mobilized not in EXPERIMENT_MOBILIZED:
         raise ValueError(f"mobilized must be one of {list(EXPERIMENT_MOBILIZED)}, got {mobilized!r}")
@@ -175,16 +175,11 @@ def strain_experiment(packing, eps=None, *, mobilized="stick", tolerances=None, 
         engine = base.to_engine()
         if strain is not None:
             engine.strain(strain)
-        run = _Run(engine, run_law, protocol, tol, progress)
-        run.limit = engine.steps + max_steps
-        try:
-            res = run.relax(packing.pressure, lambda r: _meets(r, tol, pressure=False))
-        except _Budget:
-            res = None
-        if res is None or not _meets(res, tol, pressure=False):
+        res = relax(engine, run_law, protocol, tol, packing.pressure, max_steps, progress)
+        if res is None:
             raise ValueError(f"the relaxation {what} missed the tolerances within {max_steps} "
-                             f"steps{'' if res is None else ' (the packing unjammed)'}; use a "
-                             "smaller eps or a larger max_steps")
+                             "steps, or the packing unjammed; use a smaller eps or a larger "
+                             "max_steps")
         c = engine.contacts()
         return engine, c, residuals(engine, packing.pressure, run_law.frictional, c)
 
@@ -205,7 +200,9 @@ def strain_experiment(packing, eps=None, *, mobilized="stick", tolerances=None, 
                 over = (np.abs(c["f_t"]) > law.mu * c["f_n"]) & ~_in(c["pairs"], mob, packing.n)
             else:  # newly at the cap
                 over = _in(c["pairs"], _at_cap(c, law), packing.n) & ~_in(c["pairs"], at_cap0, packing.n)
-            slide = max(slide, int(over.sum()))
+            # only contacts of the network count (a rattler's contact may carry 1e-10 <f_n>)
+            network = force_bearing(c["f_n"]) & ~net.rattler[c["pairs"]].any(axis=1)
+            slide = max(slide, int((over & network).sum()))
             worst = max(worst, res["force_residual"])
             steps += engine.steps
     tensor = np.zeros((3, 3))

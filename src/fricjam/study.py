@@ -191,13 +191,16 @@ class Task:
 
     def packing_params(self):
         """The resolved preparation parameters: every field of the law, protocol and tolerances
-        (defaults included, numbers as floats), and the task schema."""
+        (defaults included, numbers as floats), the task schema and the version of the
+        preparation recipe (:data:`fricjam.protocol.PROTOCOL_VERSION`), so that a changed recipe
+        never reuses the packings of the old one."""
         from .contact import ContactLaw
-        from .protocol import Protocol, Tolerances
+        from .protocol import PROTOCOL_VERSION, Protocol, Tolerances
 
         s = self.study
         law = asdict(ContactLaw(mu=mu_value(self.mu), **s.law))
-        return {"schema": TASK_SCHEMA, "n": s.n, "pressure": float(self.pressure), "seed": self.seed,
+        return {"schema": TASK_SCHEMA, "protocol_version": PROTOCOL_VERSION, "n": s.n,
+                "pressure": float(self.pressure), "seed": self.seed,
                 "law": {k: float(v) if isinstance(v, (int, float)) else v for k, v in law.items()},
                 "protocol": asdict(Protocol(**s.protocol)),
                 "tolerances": {k: float(v) for k, v in asdict(Tolerances(**s.tolerances)).items()}}
