@@ -34,6 +34,16 @@ def test_pack_and_info_json(tmp_path, capsys):
     assert info["n"] == 64 and info["pressure"] == pytest.approx(1e-3, rel=1e-3)
     code, out, _ = run(capsys, "info", str(files[0]))
     assert "converged=True" in out
+    # where the steps went: one line per kind of stage, then every stage in order
+    stages = info["convergence"]["stages"]
+    assert "stages: inflate" in out and "confirm" in out
+    assert sum(st["steps"] for st in stages) == info["convergence"]["steps"]
+    assert out.count(" steps ") >= len(stages)
+    assert not list(tmp_path.glob("*.checkpoint"))  # removed once each packing finished
+    with pytest.raises(SystemExit) as e:
+        cli.main(["pack", "--n", "64", "--out", str(tmp_path / "t"), "--threads", "0"])
+    assert e.value.code == 2 and "threads must be a positive" in capsys.readouterr().err
+    assert not (tmp_path / "t").exists()
 
 
 def test_help_for_every_command(capsys):

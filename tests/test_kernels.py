@@ -110,3 +110,36 @@ def test_kernel_cache_sees_edits_of_the_contact_law(tmp_path):
     law.write_text(text.replace("return law.fn_coef * a * delta, law.kn_coef * a",
                                 "return 2.0 * law.fn_coef * a * delta, law.kn_coef * a"))
     assert virial() == pytest.approx(2 * before, rel=1e-14)
+
+
+needs_two_threads = pytest.mark.skipif(
+    __import__("numba").config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
+
+
+@needs_two_threads
+@pytest.mark.parametrize("mu", [0.0, 0.5])
+def test_packings_do_not_depend_on_the_thread_count(mu):
+    """The threaded stepper (pair pass + gather in pair order, blocked sums) gives the serial
+    stepper's bits; N = 700 spans three blocks of grains."""
+    one = fricjam.prepare(700, mu, 1e-3, seed=2, threads=1)
+    two = fricjam.prepare(700, mu, 1e-3, seed=2, threads=2)
+    assert one.converged
+    assert one == two
+
+
+@needs_two_threads
+@pytest.mark.slow
+def test_large_packing_uses_threads_and_matches_serial():
+    """N = 6000 uses the threads by default; the packing equals the serial one bit for bit."""
+    from fricjam.engine import THREADED_MIN_N, default_threads
+
+    n = 6000
+    assert n >= THREADED_MIN_N and default_threads(n) >= 2
+    assert fricjam.prepare(n, 0.5, 1e-2, seed=1) == fricjam.prepare(n, 0.5, 1e-2, seed=1, threads=1)
+
+
+def test_thread_counts_are_checked():
+    with pytest.raises(ValueError, match="threads must be a positive integer"):
+        fricjam.prepare(64, 0.5, 1e-3, threads=0)
+    with pytest.raises(ValueError, match="exceeds numba"):
+        fricjam.prepare(64, 0.5, 1e-3, threads=10_000)

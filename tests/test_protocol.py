@@ -117,3 +117,138 @@ def test_converges_at_low_pressure_n256(mu):
     pk = fricjam.prepare(256, mu, 1e-4, seed=7)
     assert pk.converged, pk.convergence.reason
     check_criteria(pk)
+
+
+# -- protocol 2: stage records, recoveries, checkpoints -----------------------------------------
+STAGES = {"inflate", "relax", "correct", "confirm"}
+
+
+def test_stage_records_add_up_to_the_steps():
+    pk = fricjam.prepare(128, 0.5, 1e-3, seed=2)
+    c = pk.convergence
+    assert c.converged
+    assert sum(st["steps"] for st in c.stages) == c.steps
+    assert {st["stage"] for st in c.stages} <= STAGES
+    assert c.stages[0]["stage"] == "inflate" and c.stages[-1]["stage"] == "confirm"
+    assert c.stages[-1]["steps"] == Tolerances().window  # one window at the end
+    assert sum(st["wall"] for st in c.stages) == pytest.approx(c.wall, rel=1e-9)
+    assert abs(c.stages[-1]["p_ratio"] - 1) < Tolerances().pressure
+    assert sum(st["stage"] == "correct" for st in c.stages) == c.corrections
+
+
+def overshooting_first_correction(monkeypatch):
+    """Make the first pressure correction deflate by five target overlaps (which unjams the
+    packing); returns the list of ``jammed`` flags the corrections were called with."""
+    import fricjam.protocol as protocol
+
+    original = protocol.Preparation._next_log_scale
+    calls = []
+
+    def overshoot(self, jammed):
+        new = original(self, jammed)
+        calls.append(jammed)
+        if len(calls) == 1:
+            assert jammed
+            return math.log(self.engine.scale) - 5 * protocol.target_overlap(self.p_target)
+        return new
+
+    monkeypatch.setattr(protocol.Preparation, "_next_log_scale", overshoot)
+    return calls
+
+
+def test_a_correction_that_unjams_the_packing_is_recovered_from(monkeypatch):
+    """The packing unjams, is reported as such, and is re-inflated and relaxed to convergence."""
+    calls = overshooting_first_correction(monkeypatch)
+    pk = fricjam.prepare(128, 0.5, 1e-4, seed=3)
+    c = pk.convergence
+    assert calls[0] and False in calls  # the forced step unjammed the packing
+    assert c.converged, c.reason
+    assert c.recoveries >= 1
+    lost = [st for st in c.stages if "contact network lost during correction 1" in st["note"]]
+    assert lost and lost[0]["stage"] == "correct"
+    assert sum(st["steps"] for st in c.stages) == c.steps
+    check_criteria(pk)
+
+
+def test_a_lost_network_is_reported_with_its_stage(monkeypatch):
+    """With no recoveries allowed, the packing that unjams is not converged and says where."""
+    overshooting_first_correction(monkeypatch)
+    pk = fricjam.prepare(128, 0.5, 1e-4, seed=3, protocol=Protocol(max_recoveries=0))
+    assert not pk.converged
+    assert "contact network lost during correction 1" in pk.convergence.reason
+    assert "recoveries exhausted" in pk.convergence.reason
+
+
+def test_an_interrupted_preparation_resumes_from_its_checkpoint(tmp_path, monkeypatch):
+    import fricjam.protocol as protocol
+
+    want = fricjam.prepare(128, 0.5, 1e-4, seed=4)
+    path = tmp_path / "p.checkpoint"
+    original = protocol.Preparation.advance
+    chunks = []
+
+    def interrupted(self):
+        if len(chunks) == 25:
+            raise KeyboardInterrupt
+        chunks.append(self.stage)
+        original(self)
+
+    monkeypatch.setattr(protocol.Preparation, "advance", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        fricjam.prepare(128, 0.5, 1e-4, seed=4, checkpoint=path, checkpoint_every=0)
+    assert path.exists()
+    monkeypatch.setattr(protocol.Preparation, "advance", original)
+    # another preparation refuses the checkpoint, naming what differs
+    with pytest.raises(ValueError, match="another preparation.*seed"):
+        fricjam.prepare(128, 0.5, 1e-4, seed=5, checkpoint=path)
+    got = fricjam.prepare(128, 0.5, 1e-4, seed=4, checkpoint=path, checkpoint_every=0)
+    assert got == want  # every array bit for bit, and the same stage record (wall times aside)
+    assert not path.exists()  # removed once finished
+    with pytest.raises(ValueError, match="one target pressure"):
+        fricjam.prepare(128, 0.5, [1e-4, 1e-3], seed=4, checkpoint=path)
+
+
+def test_a_killed_pack_command_resumes_to_the_same_packing(tmp_path):
+    """SIGKILL `fricjam pack` after it wrote a checkpoint; the same command started again
+    resumes from it and writes the packing an uninterrupted run writes, bit for bit."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    args = ["--n", "400", "--mu", "0.5", "--pressure", "1e-5", "--seed", "3", "--quiet"]
+    name = "n400_mu0.5_p1e-05_s3.h5"
+    cmd = [sys.executable, "-m", "fricjam", "pack", *args]
+    subprocess.run(cmd + ["--out", str(tmp_path / "whole"), "--no-checkpoint"], check=True,
+                   capture_output=True, timeout=600)
+    out = tmp_path / "killed"
+    ckpt = out / (name + ".checkpoint")
+    proc = subprocess.Popen(cmd + ["--out", str(out), "--checkpoint-every", "0.05"])
+    deadline = time.monotonic() + 300
+    while not ckpt.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)  # a few more checkpoints
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert ckpt.exists() and not (out / name).exists(), "the run finished before it was killed"
+    resumed = subprocess.run(cmd[:-1] + ["--out", str(out)], capture_output=True, text=True,
+                             timeout=600)
+    assert resumed.returncode == 0, resumed.stderr
+    assert "resuming" in resumed.stderr and "checkpoint at step" in resumed.stderr
+    assert not ckpt.exists()
+    a = fricjam.Packing.load(tmp_path / "whole" / name)
+    b = fricjam.Packing.load(out / name)
+    assert a == b
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mu", [0.0, math.inf])
+@pytest.mark.parametrize("p", [1e-7, 1e-6])
+def test_every_seed_converges_at_the_lowest_pressures_n256(mu, p):
+    """Slow validation: the paper's lowest pressures and below, four seeds each, every criterion
+    re-measured on the stored packing."""
+    for seed in range(4):
+        pk = fricjam.prepare(256, mu, p, seed=seed)
+        assert pk.converged, (seed, pk.convergence.reason)
+        check_criteria(pk)
+        assert sum(st["steps"] for st in pk.convergence.stages) == pk.convergence.steps

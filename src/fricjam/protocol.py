@@ -202,14 +202,18 @@ class Protocol:
         if not (0 < self.phi0 < 0.6):
             raise ValueError(f"phi0 must be in (0, 0.6) for random sequential addition, got {self.phi0!r}")
         positive = ("dmin", "dmax", "size_ratio", "gamma_factor", "rate_fast", "slow_factor",
-                    "p_slow", "grow_max", "p_liquid", "phi_liquid", "p_switch", "inflate_tol", "c_dt", "c_fire", "skin",
-                    "chunk", "max_steps", "max_corrections", "max_recoveries")
+                    "p_slow", "grow_max", "p_liquid", "phi_liquid", "p_switch", "inflate_tol",
+                    "c_dt", "c_fire", "skin", "chunk", "max_steps", "max_corrections")
         for name in positive + ("gamma", "gamma_rot", "rate_slow"):
             v = getattr(self, name)
             if v is None and name not in positive:
                 continue
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"protocol parameter {name} must be a positive number, got {v!r}")
+        if isinstance(self.max_recoveries, bool) or not isinstance(self.max_recoveries, int) \
+                or self.max_recoveries < 0:
+            raise ValueError(f"protocol parameter max_recoveries must be an integer >= 0, got "
+                             f"{self.max_recoveries!r}")
         if self.c_dt >= 2 or self.c_fire >= 2:
             raise ValueError(f"c_dt and c_fire must be below 2 (velocity Verlet stability: omega_max "
                              f"dt < 2), got c_dt={self.c_dt!r}, c_fire={self.c_fire!r}")
@@ -678,8 +682,12 @@ def prepare(n, mu=None, pressure=None, seed=0, *, law=None, protocol=None, toler
     """
     from . import checkpoint as _checkpoint
 
+    from .engine import check_threads
+
     if pressure is None:
         raise ValueError("pressure is required (a target p / (E_eff <D>), or a list of them)")
+    if threads is not None:
+        check_threads(threads)
     protocol = Protocol() if protocol is None else protocol
     tolerances = Tolerances() if tolerances is None else tolerances
     law, targets = validate(n, mu, pressure, seed, protocol, tolerances, law)

@@ -1,0 +1,119 @@
+#!/usr/bin/env python3
+"""Is a new preparation protocol a speed-up or a new protocol?  z, phi and the mobilized fraction
+against the stored packings of fricjam 0.1's protocol 1.
+
+The grid is the one the performance issue names: N = 512; mu = 0.1, 1, inf; p = 1e-6, 1e-5,
+1e-3; seeds 0 ... S-1 (12 stored per state in ``data/protocol1_n512.jsonl``, made by fricjam 0.1
+on this project's 2-core machine).  Per state and quantity, the difference of the means is
+compared with its standard error sqrt(s_a^2 / n_a + s_b^2 / n_b): a difference within 2 standard
+errors is consistent with no change (about one comparison in twenty misses by chance; rerun it
+with more seeds before concluding).
+
+    python benchmarks/compare_protocols.py --seeds 12 --out protocol2_n512.jsonl   # run, compare
+    python benchmarks/compare_protocols.py --new protocol2_n512.jsonl               # compare only
+"""
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+REFERENCE = HERE / "data" / "protocol1_n512.jsonl"
+GRID = [(p, mu) for p in (1e-3, 1e-5, 1e-6) for mu in (0.1, 1.0, math.inf)]
+QUANTITIES = ("z", "phi", "mobilized_fraction")
+
+
+def label(mu):
+    return "inf" if mu == "inf" or (isinstance(mu, float) and math.isinf(mu)) else float(mu)
+
+
+def run(out, seeds, n=512):
+    """Prepare the grid with the installed fricjam, one JSON line per packing in ``out``."""
+    import fricjam
+
+    done = {(r["mu"], r["p"], r["seed"]) for r in read(out)} if Path(out).exists() else set()
+    for seed in range(seeds):
+        for p, mu in GRID:
+            if (label(mu), p, seed) in done:
+                continue
+            t = time.perf_counter()
+            pk = fricjam.prepare(n, mu, p, seed=seed)
+            s, c = pk.summary(), pk.convergence
+            row = {"n": n, "mu": label(mu), "p": p, "seed": seed, "z": s["z"], "z_all": s["z_all"],
+                   "phi": pk.phi, "mobilized_fraction": s["mobilized_fraction"],
+                   "converged": pk.converged, "reason": c.reason, "steps": c.steps,
+                   "corrections": c.corrections, "recoveries": c.recoveries,
+                   "wall": time.perf_counter() - t, "version": fricjam.__version__,
+                   "protocol_version": pk.protocol.get("version")}
+            with open(out, "a") as f:
+                f.write(json.dumps(row) + "\n")
+            print(f"mu={row['mu']} p={p:g} seed={seed} z={row['z']:.4f} phi={row['phi']:.5f} "
+                  f"steps={c.steps} wall={row['wall']:.1f}s {c.reason}", file=sys.stderr, flush=True)
+
+
+def read(path):
+    return [json.loads(line) for line in Path(path).read_text().splitlines() if line.strip()]
+
+
+def stats(values):
+    n = len(values)
+    mean = sum(values) / n
+    var = sum((v - mean) ** 2 for v in values) / (n - 1) if n > 1 else math.nan
+    return mean, var, n
+
+
+def compare(reference, new, seeds=None):
+    """Per (mu, p, quantity): means, difference, its standard error, and the verdict."""
+    groups = defaultdict(lambda: ([], []))
+    for side, rows in ((0, reference), (1, new)):
+        for r in rows:
+            if not r["converged"] or (seeds is not None and r["seed"] >= seeds):
+                continue
+            for q in QUANTITIES:
+                groups[r["mu"], r["p"], q][side].append(r[q])
+    out = []
+    for (mu, p, q), (a, b) in sorted(groups.items(), key=lambda kv: (str(kv[0][0]), kv[0][1], kv[0][2])):
+        if len(a) < 2 or len(b) < 2:
+            continue
+        ma, va, na = stats(a)
+        mb, vb, nb = stats(b)
+        se = math.sqrt(va / na + vb / nb)
+        diff = mb - ma
+        out.append({"mu": mu, "p": p, "quantity": q, "reference": ma, "new": mb, "n_reference": na,
+                    "n_new": nb, "difference": diff, "se": se,
+                    "sigmas": abs(diff) / se if se > 0 else (0.0 if diff == 0 else math.inf),
+                    "consistent": abs(diff) <= 2 * se})
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--new", help="JSON lines of the new protocol (default: run it into --out)")
+    ap.add_argument("--out", default="protocol_new_n512.jsonl", help="where to run the new protocol")
+    ap.add_argument("--seeds", type=int, default=12, help="seeds per state (default 12)")
+    ap.add_argument("--json", action="store_true", help="print the comparison as JSON")
+    a = ap.parse_args()
+    if a.new is None:
+        run(a.out, a.seeds)
+        a.new = a.out
+    table = compare(read(REFERENCE), read(a.new), a.seeds)
+    if a.json:
+        json.dump(table, sys.stdout, indent=1)
+        print()
+        return
+    print(f"{'mu':>5} {'p':>7} {'quantity':>19} {'protocol 1':>11} {'new':>11} {'diff':>10} "
+          f"{'SE':>9} {'|d|/SE':>7}  verdict")
+    for r in table:
+        print(f"{r['mu']!s:>5} {r['p']:>7g} {r['quantity']:>19} {r['reference']:>11.5f} "
+              f"{r['new']:>11.5f} {r['difference']:>+10.5f} {r['se']:>9.5f} {r['sigmas']:>7.2f}  "
+              f"{'consistent' if r['consistent'] else 'DIFFERENT'}")
+    bad = [r for r in table if not r["consistent"]]
+    print(f"{len(table) - len(bad)} of {len(table)} comparisons within 2 standard errors")
+
+
+if __name__ == "__main__":
+    main()
