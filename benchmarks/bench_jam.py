@@ -20,18 +20,29 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 import fricjam  # noqa: E402
 
 
+def stage_steps(stages):
+    """Steps per kind of stage (inflate, relax, correct, confirm)."""
+    out = {}
+    for st in stages:
+        out[st["stage"]] = out.get(st["stage"], 0) + st["steps"]
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=1000)
     ap.add_argument("--p", type=float, default=1e-4)
     ap.add_argument("--mu", type=float, default=0.5)
     ap.add_argument("--seed", type=int, nargs="+", default=[12345, 1, 2])
+    ap.add_argument("--threads", type=int, default=None,
+                    help="threads of the stepper (default: fricjam's choice for N; the script "
+                    "sets NUMBA_NUM_THREADS=1 unless it is set)")
     ap.add_argument("--json", help="append one JSON line per run to this file")
     a = ap.parse_args()
     fricjam.prepare(64, a.mu, 1e-2, seed=0)  # compile outside the timing
     for seed in a.seed:
         t = time.perf_counter()
-        pk = fricjam.prepare(a.n, a.mu, a.p, seed=seed)
+        pk = fricjam.prepare(a.n, a.mu, a.p, seed=seed, threads=a.threads)
         wall = time.perf_counter() - t
         c = pk.convergence
         row = {"engine": "fricjam", "benchmark": "jam", "N": a.n, "p_target": a.p, "mu": a.mu,
@@ -39,10 +50,11 @@ def main():
                "p": pk.pressure, "phi": pk.phi, "z": pk.z_all, "rattlers": c.rattlers,
                "force_residual": c.force_residual, "torque_residual": c.torque_residual,
                "pressure_error": c.pressure_error, "corrections": c.corrections,
+               "recoveries": c.recoveries, "stage_steps": stage_steps(c.stages),
                "version": fricjam.__version__}
         print(f"N={a.n} seed={seed} wall={wall:.2f} s steps={c.steps} converged={c.converged} "
               f"p={pk.pressure:.5e} phi={pk.phi:.4f} z={pk.z_all:.3f} |F|res={c.force_residual:.1e} "
-              f"|tau|res={c.torque_residual:.1e}", file=sys.stderr)
+              f"|tau|res={c.torque_residual:.1e} stages={row['stage_steps']}", file=sys.stderr)
         if a.json:
             with open(a.json, "a") as f:
                 f.write(json.dumps(row) + "\n")

@@ -185,7 +185,7 @@ class Protocol:
     p_switch: float = 0.01
     inflate_tol: float = 0.02
     relax: str = "fire"
-    c_dt: float = 0.5
+    c_dt: float = 0.7
     c_fire: float = 1.0
     skin: float = 0.25
     chunk: int = 500
@@ -382,7 +382,8 @@ class Preparation:
         self.relax_mode = MODE_FIRE if protocol.relax == "fire" else MODE_MD
         self.record = record if record is not None else {
             "p_target": self.p_target, "start": engine.steps, "stage": "inflate", "stages": [],
-            "corrections": 0, "recoveries": 0, "up": 0.0, "lo": None, "hi": None, "relaxed": [],
+            "corrections": 0, "recoveries": 0, "up": 0.0, "lo": None, "hi": None, "clipped": None,
+            "relaxed": [],
             "window": 0, "network": None, "finished": False, "stable": False, "reason": "",
             "wall": 0.0, "drive": protocol.p_liquid if self.p_target < protocol.p_liquid else None}
         if record is None:
@@ -482,9 +483,14 @@ class Preparation:
         jammed = e.pressure >= self.protocol.p_switch * self.p_target
         if jammed:
             res = residuals(e, self.p_target, self.law.frictional)
-            if not _balanced(res, tol):
+            # far from the target a correction needs the pressure, not the last digits of force
+            # balance: relax to a residual of a hundredth of the pressure error
+            loose = max(1.0, 1e-2 * res["pressure_error"] / tol.force)
+            if not _balanced(res, Tolerances(force=tol.force * loose, torque=tol.torque * loose)):
                 return
             if res["pressure_error"] < tol.pressure:
+                if loose > 1.0 and not _balanced(res, tol):
+                    return
                 r["network"] = sorted(res["network"])
                 r["window"] = 0
                 self._open("confirm")
@@ -532,12 +538,14 @@ class Preparation:
           affine Hertz estimate ``1.5 <R_i + R_j> / <delta>`` (an overestimate: its steps fall
           short).  Going down, the slope is never below the affine one, so the packing is
           approached from above and not unjammed by an overshoot.
-        * Unjammed (recovered from): an up-step of one target overlap delta_t.  If it unjammed
-          again on its way back up to a jammed scale, that scale is dropped from the bracket.
+        * Unjammed (recovered from): an up-step of one target overlap delta_t.
         * An up-step that follows an up-step which fell short is at least twice as long: an
           annealing packing (whose relaxation eats the compression) or one that keeps unjamming
           is pushed until it is bracketed.
-        * The step never crosses a bracket bound; it stops halfway instead (bisection).
+        * A step that would cross a bracket bound stops halfway (bisection); if the next one
+          would cross the same bound again, the bound is stale (frictional packings are
+          hysteretic: reloaded to a scale, they sit at a lower pressure than when first loaded
+          there) and is dropped.
         """
         e, r = self.engine, self.record
         ls = math.log(e.scale)
@@ -570,18 +578,22 @@ class Preparation:
         else:
             r["relaxed"] = []  # the secant must not span an unjamming
             step = target_overlap(self.p_target)
-            if r["up"] > 0 and r["hi"] is not None:
-                # the packing unjammed again on its way back to a scale where it was jammed:
-                # it has rearranged, and that scale no longer brackets the target
-                r["hi"] = None
         if step > 0 and r["up"] > 0:
             step = max(step, 2.0 * r["up"])
-        r["up"] = step if step > 0 else 0.0
-        new = ls + step
-        if r["hi"] is not None and new >= r["hi"]:
-            new = 0.5 * (ls + r["hi"])
-        if r["lo"] is not None and new <= r["lo"]:
-            new = 0.5 * (ls + r["lo"])
+        new, clipped = ls + step, None
+        for side, beyond in (("hi", lambda b: new >= b), ("lo", lambda b: new <= b)):
+            bound = r[side]
+            if bound is None or not beyond(bound):
+                continue
+            if r["clipped"] == side:
+                # the last step already stopped halfway to this bound, and the packing is still
+                # on the same side of the target: a frictional (hysteretic) or rearranged
+                # packing no longer has the target there, so the bound is dropped
+                r[side] = None
+            else:
+                new, clipped = 0.5 * (ls + bound), side
+        r["clipped"] = clipped
+        r["up"] = step if step > 0 and clipped is None else 0.0
         return new
 
     # -- the result -------------------------------------------------------------------------
