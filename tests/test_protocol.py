@@ -137,45 +137,47 @@ def test_stage_records_add_up_to_the_steps():
 
 
 def overshooting_first_correction(monkeypatch):
-    """Make the first pressure correction deflate by five target overlaps (which unjams the
-    packing); returns the list of ``jammed`` flags the corrections were called with."""
+    """Make the first pressure correction of a jammed packing deflate by five target overlaps
+    (which unjams it); returns the list of ``jammed`` flags the corrections were called with."""
     import fricjam.protocol as protocol
 
     original = protocol.Preparation._next_log_scale
-    calls = []
+    calls, forced = [], []
 
     def overshoot(self, jammed):
         new = original(self, jammed)
         calls.append(jammed)
-        if len(calls) == 1:
-            assert jammed
+        if jammed and calls.count(True) == 1:  # the first correction of a jammed packing
+            forced.append(self.record["corrections"] + 1)  # the number it will get
             return math.log(self.engine.scale) - 5 * protocol.target_overlap(self.p_target)
         return new
 
     monkeypatch.setattr(protocol.Preparation, "_next_log_scale", overshoot)
-    return calls
+    return calls, forced
 
 
 def test_a_correction_that_unjams_the_packing_is_recovered_from(monkeypatch):
     """The packing unjams, is reported as such, and is re-inflated and relaxed to convergence."""
-    calls = overshooting_first_correction(monkeypatch)
+    calls, forced = overshooting_first_correction(monkeypatch)
     pk = fricjam.prepare(128, 0.5, 1e-4, seed=3)
     c = pk.convergence
-    assert calls[0] and False in calls  # the forced step unjammed the packing
+    first = calls.index(True)
+    assert False in calls[first + 1:]  # the forced step unjammed the packing
     assert c.converged, c.reason
     assert c.recoveries >= 1
-    lost = [st for st in c.stages if "contact network lost during correction 1" in st["note"]]
+    lost = [st for st in c.stages if f"contact network lost during correction {forced[0]}" in st["note"]]
     assert lost and lost[0]["stage"] == "correct"
     assert sum(st["steps"] for st in c.stages) == c.steps
     check_criteria(pk)
 
 
 def test_a_lost_network_is_reported_with_its_stage(monkeypatch):
-    """With no recoveries allowed, the packing that unjams is not converged and says where."""
-    overshooting_first_correction(monkeypatch)
+    """With no recoveries allowed, the packing that unjams (on its first relaxation or after the
+    forced correction) is not converged and says where."""
+    calls, forced = overshooting_first_correction(monkeypatch)
     pk = fricjam.prepare(128, 0.5, 1e-4, seed=3, protocol=Protocol(max_recoveries=0))
     assert not pk.converged
-    assert "contact network lost during correction 1" in pk.convergence.reason
+    assert "contact network lost during" in pk.convergence.reason
     assert "recoveries exhausted" in pk.convergence.reason
 
 
