@@ -17,8 +17,19 @@ import os
 import sys
 import time
 
-os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
+def _threads_from_argv():
+    """--threads T, read before numba starts (it fixes its thread count at import)."""
+    argv = sys.argv[1:]
+    for k, a in enumerate(argv):
+        if a == "--threads" and k + 1 < len(argv):
+            return argv[k + 1]
+        if a.startswith("--threads="):
+            return a.split("=", 1)[1]
+    return "1"
+
+
+os.environ.setdefault("NUMBA_NUM_THREADS", _threads_from_argv())
 
 import fricjam  # noqa: E402
 from fricjam.integrate import MODE_MD, Control  # noqa: E402
@@ -32,9 +43,9 @@ def control(engine, dt, gamma, inflate_rate=0.0):
                    fire_finc=1.1, fire_fdec=0.5, fire_alpha0=0.1, fire_falpha=0.99)
 
 
-def prepare_static(n, seed, phi=0.85, dt=0.1, gamma=0.05):
+def prepare_static(n, seed, phi=0.85, dt=0.1, gamma=0.05, threads=1):
     """The static phi = 0.85 state, in units of the final mean diameter."""
-    e = _start(n, fricjam.ContactLaw(mu=0.5), Protocol(skin=0.2), seed)
+    e = _start(n, fricjam.ContactLaw(mu=0.5), Protocol(skin=0.2), seed, threads)
     phi0 = e.packing_fraction()
     steps = 20000
     # d ln s / dt, with dt in units of the current <D> (the kernel divides by s)
@@ -55,10 +66,11 @@ def main():
     ap.add_argument("--steps", type=int, default=20000)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--seed", type=int, default=12345)
+    ap.add_argument("--threads", type=int, default=1, help="threads of the stepper (default 1)")
     ap.add_argument("--json", help="append one JSON line per run to this file")
     a = ap.parse_args()
     t0 = time.perf_counter()
-    e = prepare_static(a.n, a.seed)
+    e = prepare_static(a.n, a.seed, threads=a.threads)
     prep = time.perf_counter() - t0
     ctl = control(e, 0.1, 0.05)
     e.run(10, ctl)  # compiled and warm
@@ -72,8 +84,9 @@ def main():
                "particle_steps_per_s": a.n * a.steps / wall, "steps_per_s": a.steps / wall,
                "z": 2 * len(c["f_n"]) / a.n, "p": e.pressure, "phi": e.packing_fraction(),
                "pairs": e.n_pairs, "neigh_builds": e.n_builds - builds, "run_index": k,
-               "prep_wall": prep, "mu": 0.5, "dt": 0.1, "seed": a.seed, "version": fricjam.__version__}
-        print(f"N={a.n} steps={a.steps} wall={wall:.3f} s particle-steps/s={row['particle_steps_per_s']:.3g} "
+               "prep_wall": prep, "mu": 0.5, "dt": 0.1, "seed": a.seed, "threads": a.threads,
+               "version": fricjam.__version__}
+        print(f"N={a.n} threads={a.threads} steps={a.steps} wall={wall:.3f} s particle-steps/s={row['particle_steps_per_s']:.3g} "
               f"z={row['z']:.3f} p={row['p']:.4e} pairs={e.n_pairs} neigh_builds={row['neigh_builds']}",
               file=sys.stderr)
         if a.json:

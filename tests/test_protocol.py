@@ -254,3 +254,22 @@ def test_every_seed_converges_at_the_lowest_pressures_n256(mu, p):
         assert pk.converged, (seed, pk.convergence.reason)
         check_criteria(pk)
         assert sum(st["steps"] for st in pk.convergence.stages) == pk.convergence.steps
+
+
+def test_recipe_fricjam_1_is_fricjam_0_1s_protocol():
+    """Protocol 1 stays selectable by name and gives fricjam 0.1's packing bit for bit (the file
+    was written by fricjam 0.1, schema 1, so it also checks that old files load)."""
+    from pathlib import Path
+
+    old = fricjam.Packing.load(Path(__file__).parent / "data" / "fricjam0.1_n64_mu0.5_p0.001_s3.h5")
+    assert old.version == "0.1.0" and old.convergence.stages == []
+    new = fricjam.prepare(64, 0.5, 1e-3, seed=3, protocol=Protocol(recipe="fricjam-1"))
+    for name in fricjam.Packing.ARRAYS:
+        assert getattr(new, name).tobytes() == getattr(old, name).tobytes(), name
+    assert new.convergence.steps == old.convergence.steps
+    assert sum(st["steps"] for st in new.convergence.stages) == new.convergence.steps
+    assert new.protocol["version"] == 1 and new.protocol["protocol"]["c_dt"] == 0.15
+    # and protocol 2 is another trajectory
+    assert fricjam.prepare(64, 0.5, 1e-3, seed=3).convergence.steps != old.convergence.steps
+    with pytest.raises(ValueError, match="recipe must be one of"):
+        Protocol(recipe="fricjam-3")

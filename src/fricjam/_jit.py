@@ -58,12 +58,12 @@ def _cache_dir():
     """The cache directory of this source version, or None if caching is off or impossible."""
     if os.environ.get("FRICJAM_NUMBA_CACHE", "1").lower() in ("0", "false", "no", "off"):
         return None
-    base = (os.environ.get("FRICJAM_NUMBA_CACHE_DIR") or os.environ.get("NUMBA_CACHE_DIR")
-            or Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "fricjam")
-    path = Path(base) / f"kernels-{kernel_source_key()}"
     try:
+        base = (os.environ.get("FRICJAM_NUMBA_CACHE_DIR") or os.environ.get("NUMBA_CACHE_DIR")
+                or Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "fricjam")
+        path = Path(base) / f"kernels-{kernel_source_key()}"
         path.mkdir(parents=True, exist_ok=True)
-    except OSError:
+    except (OSError, RuntimeError):  # no writable place, or no home directory
         return None
     return str(path) if os.access(path, os.W_OK) else None
 

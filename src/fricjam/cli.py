@@ -94,9 +94,11 @@ def _cmd_pack(args):
 
     law = ContactLaw(mu=args.mu, tangential=args.tangential, lever_arm=args.lever_arm)
     protocol = Protocol(distribution=args.distribution, shape=args.shape, relax=args.relax,
-                        max_steps=args.max_steps)
+                        max_steps=args.max_steps, recipe=args.protocol)
     tol = Tolerances()
     validate(args.n, args.mu, args.pressure, args.seed, protocol, tol, law)
+    if args.protocol != "fricjam-2":
+        args.no_checkpoint = True  # checkpoints are protocol 2's
     if args.threads is not None:
         check_threads(args.threads)
     out = Path(args.out)
@@ -607,7 +609,7 @@ def _add_analysis_options(parser, modes=True):
 def build_parser():
     from .contact import LEVER_ARMS, TANGENTIAL
     from .grains import DISTRIBUTIONS, INERTIA_FACTOR
-    from .protocol import RELAX_METHODS
+    from .protocol import RECIPES, RELAX_METHODS
 
     p = argparse.ArgumentParser(prog="fricjam", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"fricjam {__version__}")
@@ -632,6 +634,8 @@ def build_parser():
     pk.add_argument("--lever-arm", choices=list(LEVER_ARMS), default="overlap",
                     help="lever arm convention (default overlap: R - delta/2)")
     pk.add_argument("--relax", choices=RELAX_METHODS, default="fire", help="relaxation at fixed radii")
+    pk.add_argument("--protocol", choices=RECIPES, default="fricjam-2",
+                    help="preparation recipe: protocol 2 (default) or fricjam 0.1's protocol 1")
     pk.add_argument("--max-steps", type=_positive(int, "max-steps"), default=3_000_000,
                     help="step budget per packing (default 3e6)")
     pk.add_argument("--threads", type=_positive(int, "threads"), default=None,

@@ -116,7 +116,7 @@ class Engine:
         self.law = law
         self.shape = shape
         self.mass_exp = float(MASS_EXPONENT[shape])
-        self.threads = default_threads(n) if threads is None else check_threads(threads)
+        self._threads = default_threads(n) if threads is None else check_threads(threads)
         self.density = float(density)
         self.cell = np.array(cell, dtype=np.float64)
         self.cell_inv = np.linalg.inv(self.cell)
@@ -351,13 +351,14 @@ class Engine:
         e = cls(snap["pos"], r0, snap["cell"], law, shape=str(snap["shape"]),
                 density=float(snap["density"]), skin=float(snap["skin"]) / (2.0 * r0.mean()),
                 threads=threads)
+        k = len(snap["pi"])
+        if k > len(e.pi):
+            e.sc[S_NPAIRS] = 0  # nothing of the fresh list to keep
+            e._allocate(int(k * 1.25) + 64)
         for name in cls.SNAPSHOT:
             getattr(e, name)[...] = snap[name]
         e.skin = float(snap["skin"])
         e.cell_inv = np.linalg.inv(e.cell)
-        k = len(snap["pi"])
-        if k > len(e.pi):
-            e._allocate(int(k * 1.25) + 64)
         e.pi[:k], e.pj[:k], e.hist[:k] = snap["pi"], snap["pj"], snap["hist"]
         if e.threads > 1:
             incidence(e.n, e.pi, e.pj, k, e.offsets, e.entries)
@@ -384,6 +385,12 @@ class Engine:
         return e
 
     # -- observables --------------------------------------------------------------------------
+    @property
+    def threads(self):
+        """Threads of the time stepper (fixed at construction: the threaded loops' buffers are
+        sized for it)."""
+        return self._threads
+
     @property
     def n(self):
         return len(self.r0)

@@ -283,9 +283,10 @@ def contact_forces_threaded(pos, du, dtheta, affine, radii, h, hinv, pi, pj, n_p
     virial = 0.0
     n_contacts = 0
     for p in range(n_pairs):  # serial, in pair order, as the scatter loop sums it
-        if buf[p, B_KS] >= 0.0:
-            virial += buf[p, B_VIR]
-            n_contacts += 1
+        if buf[p, B_KS] < 0.0:  # the gather's test: a NaN counts as a contact in both
+            continue
+        virial += buf[p, B_VIR]
+        n_contacts += 1
     return virial, n_contacts
 
 

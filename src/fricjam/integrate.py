@@ -28,8 +28,8 @@ E_eff)``) is, for :data:`INFLATE_SWITCH` (fricjam 0.1),
 ``r = rate_slow (1 - x) * max(1, p_slow / x)``: the same linear feedback near the target, and a
 rate that falls as 1/x while the pressure (then dynamic, from the inflation itself) is below
 ``p_slow`` of the target, instead of a jump by a factor ``rate_fast / rate_slow``.  Both are
-clipped to ``[-r_max, r_max]`` with ``r_max = min(rate_fast, grow_max / dt)``: one step never
-grows the radii by more than ``grow_max`` in ``ln s``, a fixed fraction of the target overlap,
+clipped to ``[-r_max, r_max]`` with ``r_max = min(rate_fast, grow_max s / dt)`` (rates are per
+t0, which grows with s): one step never grows the radii by more than ``grow_max`` in ``ln s``, a fixed fraction of the target overlap,
 so that a step cannot jump across the whole target pressure range (which at p = 1e-6 and
 ``rate_fast`` was 4 target overlaps per step).  Inflation slows as the target is approached
 and turns into deflation on overshoot.
@@ -42,7 +42,9 @@ power ``P = F.v + tau.omega`` decides.  ``P > 0``: mix ``v <- (1 - a) v + a |v| 
 step (``x <- x - dt v / 2``, the inertia correction), stop (v = omega = 0), shrink ``dt`` by
 ``fire_fdec`` (not below ``fire_dtmin`` times the MD step, and not during the first
 ``fire_nmin`` steps after a restart) and reset ``a``.  The backtrack is a displacement like any
-other: the forces are evaluated again at once, advancing the tangential springs by it.
+other: the forces are evaluated again at once, advancing the tangential springs by it (on the
+same pair list: half a step back stays within the skin of the previous step's check; the time
+and the next dt are not rewound).
 
 **Determinism and threads.** :func:`advance` and :func:`advance_threaded` are one source
 compiled twice: the second calls the threaded loops over grains and the threaded force loop of
@@ -334,7 +336,10 @@ def _finish_step_py(st, ctl, law, inv_ci, mass_exp, h, hinv, p_norm, sc, partial
             sc[S_VIRIAL] = virial
             sc[S_PRESSURE] = virial * p_norm / s
             sc[S_CONTACTS] = ncont
-            if not math.isfinite(virial):
+            chk = virial
+            for i in range(force.shape[0]):
+                chk += force[i, 0] + force[i, 1] + torque[i]
+            if not math.isfinite(chk):
                 return False
         if not (ctl.fire_delay and sc[S_FIRE_AGE] <= ctl.fire_nmin):
             sc[S_FIRE_DT] = max(sc[S_FIRE_DT] * ctl.fire_fdec,
@@ -382,7 +387,7 @@ def _advance_py(st, ctl, law, inv_ci, mass_exp, h, hinv, p_norm, sc, n_steps):
     nb = (pos.shape[0] + BLOCK - 1) // BLOCK
     partial = np.zeros((nb, 5))
     r0max = r0.max()
-    if sc[S_PENDING] > 0.0:  # a rebuild that overflowed: redo it with the larger arrays
+    if sc[S_PENDING] > 0.0 and n_steps > 0:  # a rebuild that overflowed: redo it, larger
         count, status = _rebuild(pos, radii, h, hinv, ctl.skin, pi, pj, hist, int(sc[S_NPAIRS]),
                                  spi, spj, shist, xb, offsets, entries)
         if status != OK:

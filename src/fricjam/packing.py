@@ -42,13 +42,13 @@ class Convergence:
     tolerances : dict
         The criteria in force.
     recoveries : int
-        Re-inflations after the packing unjammed.
+        Affine re-inflations after the packing unjammed.
     stages : list of dict
         The preparation stage by stage, in order: ``stage`` ("inflate", "relax", "correct",
         "confirm"), ``steps`` and ``wall`` [s] spent in it, ``p_ratio`` (p / p_target at its end)
-        and a ``note`` (which correction or recovery).  The steps add up to ``steps`` (for one
-        target; along a ladder, to the steps of this target).  Empty for packings made by
-        fricjam 0.1.
+        and a ``note`` (which correction or recovery).  The steps add up to ``steps`` for an
+        independent preparation; along a ladder ``steps`` is cumulative and the stages are
+        this target's.  Empty for packings made by fricjam 0.1.
     """
 
     converged: bool

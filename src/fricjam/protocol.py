@@ -16,8 +16,8 @@ recorded with its steps and wall time in ``Packing.convergence.stages``:
    would spend most of the run compressing a liquid that relaxes on the drag time.
 3. **relax.** With the radii fixed, FIRE 2.0 (or the damped dynamics) until the force and torque
    residuals meet the tolerances.  If the pressure falls below ``p_switch`` of the target, the
-   packing has unjammed: it is **recovered** by inflating again (stage 2), at most
-   ``max_recoveries`` times.
+   packing has unjammed: it is **recovered** by an affine re-inflation (one target overlap in
+   ln s, doubled while it keeps unjamming) and relaxed again, at most ``max_recoveries`` times.
 4. **correct.** If p misses the target by more than the pressure tolerance, all radii are
    rescaled by an affine factor and the packing relaxed again.  The step in ln s is Newton's,
    ``(ln p_target - ln p) / (d ln p / d ln s)``, with the stiffness measured on the packing (the
@@ -72,6 +72,10 @@ from .packing import Convergence, Packing
 RELAX_METHODS = ("fire", "damped")
 #: version of the preparation recipe (see the module docstring)
 PROTOCOL_VERSION = 2
+#: the selectable recipes: this module's, and fricjam 0.1's (:mod:`fricjam.protocol1`)
+RECIPES = ("fricjam-2", "fricjam-1")
+#: defaults of the Protocol fields that depend on the recipe
+_RECIPE_DEFAULTS = {"fricjam-2": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 200}}
 
 
 @dataclass(frozen=True)
@@ -163,7 +167,12 @@ class Protocol:
     max_corrections : int
         Largest number of affine pressure corrections.
     max_recoveries : int
-        Largest number of re-inflations of a packing that unjammed.
+        Largest number of re-inflations of a packing that unjammed (protocol 2).
+    recipe : {"fricjam-2", "fricjam-1"}
+        The preparation recipe: this module's (default), or fricjam 0.1's
+        (:mod:`fricjam.protocol1`, which ignores ``p_slow``, ``grow_max``, ``p_liquid``,
+        ``phi_liquid`` and ``max_recoveries``).  ``c_dt``, ``c_fire`` and ``max_corrections``
+        default to the recipe's values (0.7, 1.0, 200 and 0.15, 0.5, 40).
     """
 
     phi0: float = 0.4
@@ -185,15 +194,24 @@ class Protocol:
     p_switch: float = 0.01
     inflate_tol: float = 0.02
     relax: str = "fire"
-    c_dt: float = 0.7
-    c_fire: float = 1.0
+    c_dt: float | None = None
+    c_fire: float | None = None
     skin: float = 0.25
     chunk: int = 500
     max_steps: int = 3_000_000
-    max_corrections: int = 200
+    max_corrections: int | None = None
     max_recoveries: int = 100
+    recipe: str = "fricjam-2"
 
     def __post_init__(self):
+        if self.recipe not in RECIPES:
+            raise ValueError(f"recipe must be one of {RECIPES}, got {self.recipe!r}")
+        from .protocol1 import DEFAULTS
+
+        defaults = _RECIPE_DEFAULTS.get(self.recipe, DEFAULTS)
+        for name, value in defaults.items():
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, value)
         check_shape(self.shape)
         if self.distribution not in DISTRIBUTIONS:
             raise ValueError(f"distribution must be one of {DISTRIBUTIONS}, got {self.distribution!r}")
@@ -219,6 +237,9 @@ class Protocol:
                              f"dt < 2), got c_dt={self.c_dt!r}, c_fire={self.c_fire!r}")
         if self.p_slow > 1:
             raise ValueError(f"p_slow must be in (0, 1], got {self.p_slow!r}")
+        if self.phi_liquid >= 0.9:
+            raise ValueError(f"phi_liquid must be below 0.9 (a liquid, below jamming), got "
+                             f"{self.phi_liquid!r}")
 
 
 def _check_target(pressure):
@@ -382,10 +403,11 @@ class Preparation:
         self.relax_mode = MODE_FIRE if protocol.relax == "fire" else MODE_MD
         self.record = record if record is not None else {
             "p_target": self.p_target, "start": engine.steps, "stage": "inflate", "stages": [],
-            "corrections": 0, "recoveries": 0, "up": 0.0, "lo": None, "hi": None, "clipped": None,
-            "relaxed": [],
-            "window": 0, "network": None, "finished": False, "stable": False, "reason": "",
-            "wall": 0.0, "drive": protocol.p_liquid if self.p_target < protocol.p_liquid else None}
+            "drive": protocol.p_liquid if self.p_target < protocol.p_liquid
+            and engine.packing_fraction() < protocol.phi_liquid else None,
+            "corrections": 0, "recoveries": 0, "lo": None, "hi": None, "clipped": None,
+            "up": 0.0, "aim": None, "relaxed": [], "window": 0, "network": None,
+            "finished": False, "stable": False, "reason": "", "wall": 0.0}
         if record is None:
             self._open("inflate", "the liquid" if self.record["drive"] else "")
 
@@ -460,14 +482,14 @@ class Preparation:
             raise
         now = r["stages"][-1]
         now["steps"] += e.steps - s0
-        dt = time.perf_counter() - t0
-        now["wall"] += dt
-        r["wall"] += dt
         if self.progress is not None:
             self.progress(stage=stage, steps=e.steps, pressure=e.pressure, p_target=self.p_target,
                           residual=float(np.sqrt(np.max(np.sum(e.force**2, axis=1)))) /
                           max(e.pressure * e.mean_diameter, 1e-300))
         getattr(self, "_after_" + stage)()
+        dt = time.perf_counter() - t0  # the checks and the transition count to the stage run
+        now["wall"] += dt
+        r["wall"] += dt
 
     def _after_inflate(self):
         r, p = self.record, self.engine.pressure
@@ -495,7 +517,7 @@ class Preparation:
                 r["window"] = 0
                 self._open("confirm")
                 return
-        where = r["stages"][-1]["note"] or self.stage
+        where = r["stages"][-1]["note"].split(",")[0] if self.stage == "correct" else "relaxation"
         if not jammed:
             r["recoveries"] += 1
             if r["recoveries"] > self.protocol.max_recoveries:
@@ -526,6 +548,7 @@ class Preparation:
         if _converged(res, tol) and sorted(res["network"]) == r["network"]:
             self._finish("converged", stable=True)
         else:
+            r["clipped"], r["up"], r["aim"] = None, 0.0, None
             self._open("relax", "the confirmation window failed")
 
     def _next_log_scale(self, jammed):
@@ -539,9 +562,9 @@ class Preparation:
           short).  Going down, the slope is never below the affine one, so the packing is
           approached from above and not unjammed by an overshoot.
         * Unjammed (recovered from): an up-step of one target overlap delta_t.
-        * An up-step that follows an up-step which fell short is at least twice as long: an
-          annealing packing (whose relaxation eats the compression) or one that keeps unjamming
-          is pushed until it is bracketed.
+        * An up-step that follows an up-step which fell short (it unjammed the packing, or the
+          relaxation ate more than half of the pressure rise it aimed at) is at least twice as
+          long: an annealing packing, or one that keeps unjamming, is pushed until bracketed.
         * A step that would cross a bracket bound stops halfway (bisection); if the next one
           would cross the same bound again, the bound is stale (frictional packings are
           hysteretic: reloaded to a scale, they sit at a lower pressure than when first loaded
@@ -558,6 +581,7 @@ class Preparation:
             r["lo"] = ls
             if r["hi"] is not None and r["hi"] <= ls:
                 r["hi"] = None
+        before = r["relaxed"][-1][1] if r["relaxed"] else None  # ln p of the last relaxed state
         if jammed:
             lp = math.log(e.pressure)
             c = e.contacts()
@@ -578,7 +602,11 @@ class Preparation:
         else:
             r["relaxed"] = []  # the secant must not span an unjamming
             step = target_overlap(self.p_target)
-        if step > 0 and r["up"] > 0:
+        # the last up-step fell short: it unjammed the packing, or its relaxation ate more than
+        # half of the pressure rise it aimed at
+        short = r["up"] > 0 and (not jammed or (not above and r["aim"] is not None and before
+                                                 is not None and lp - before < 0.5 * r["aim"]))
+        if step > 0 and short:
             step = max(step, 2.0 * r["up"])
         new, clipped = ls + step, None
         for side, beyond in (("hi", lambda b: new >= b), ("lo", lambda b: new <= b)):
@@ -594,6 +622,7 @@ class Preparation:
                 new, clipped = 0.5 * (ls + bound), side
         r["clipped"] = clipped
         r["up"] = step if step > 0 and clipped is None else 0.0
+        r["aim"] = math.log(self.p_target) - lp if jammed else None
         return new
 
     # -- the result -------------------------------------------------------------------------
@@ -710,8 +739,14 @@ def prepare(n, mu=None, pressure=None, seed=0, *, law=None, protocol=None, toler
     if not (isinstance(checkpoint_every, (int, float)) and checkpoint_every >= 0):
         raise ValueError(f"checkpoint_every must be a number of seconds >= 0, got {checkpoint_every!r}")
 
+    if checkpoint is not None and protocol.recipe != "fricjam-2":
+        raise ValueError(f"checkpoints need the fricjam-2 recipe, not {protocol.recipe!r}")
     meta = {"protocol": asdict(protocol), "tolerances": asdict(tolerances), "ladder": bool(ladder),
-            "version": PROTOCOL_VERSION}
+            "version": PROTOCOL_VERSION if protocol.recipe == "fricjam-2" else 1}
+    if protocol.recipe == "fricjam-1":
+        from .protocol1 import Fricjam1 as Recipe
+    else:
+        Recipe = Preparation
     start = lambda: _start(n, law, protocol, seed, threads)  # noqa: E731
     if checkpoint is not None:
         ident = {"n": n, "law": law.to_dict(), "p_target": targets[0], "seed": int(seed), **meta}
@@ -727,10 +762,10 @@ def prepare(n, mu=None, pressure=None, seed=0, *, law=None, protocol=None, toler
         engine = start()
         out = [None] * len(targets)
         for k in order:
-            prep = Preparation(engine, law, protocol, tolerances, targets[k], progress).run()
-            out[k] = prep.packing(seed, meta)
+            out[k] = Recipe(engine, law, protocol, tolerances, targets[k], progress).run() \
+                .packing(seed, meta)
     else:
-        out = [Preparation(start(), law, protocol, tolerances, p, progress).run().packing(seed, meta)
+        out = [Recipe(start(), law, protocol, tolerances, p, progress).run().packing(seed, meta)
                for p in targets]
     return out[0] if single else out
 
