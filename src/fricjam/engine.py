@@ -159,7 +159,7 @@ class Engine:
         self.spi = np.zeros(capacity, dtype=np.int64)
         self.spj = np.zeros(capacity, dtype=np.int64)
         self.shist = np.zeros((capacity, N_HISTORY))
-        self.record = np.zeros((capacity, N_RECORD))
+        self.record = np.zeros((1, N_RECORD))  # the stepper never records (contacts() does)
         threaded = self.threads > 1
         self.offsets = np.zeros(len(self.r0) + 1 if threaded else 1, dtype=np.int64)
         self.entries = np.zeros(2 * capacity if threaded else 1, dtype=np.int64)
