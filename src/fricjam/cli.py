@@ -236,11 +236,16 @@ def _compute_modes(inputs, args):
             continue
         done += 1
         t0 = time.perf_counter()
-        m = vibrational_modes(pk, args.variant, args.friction, args.mobilized, k=args.k,
-                              vectors=args.vectors, force=args.force, source=str(f))
+        scale = pk.pressure ** (1 / 6)  # the options are in omega / p^(1/6)
+        m = vibrational_modes(
+            pk, args.variant, args.friction, args.mobilized, k=args.k, vectors=args.vectors,
+            method=args.method, force=args.force, source=str(f),
+            omega_max=None if args.omega_max is None else args.omega_max * scale,
+            n_moments=args.moments, n_vectors=args.kpm_vectors,
+            resolution=None if args.resolution is None else args.resolution * scale)
         if not args.quiet:
-            print(f"[modes {done}/{todo}] {f}: {m.n_dof} dof in {time.perf_counter() - t0:.1f} s",
-                  file=sys.stderr)
+            print(f"[modes {done}/{todo}] {f}: {m.n_dof} dof, {m.method}, in "
+                  f"{time.perf_counter() - t0:.1f} s", file=sys.stderr)
         out.append(m)
     return out
 
@@ -265,11 +270,15 @@ def _cmd_modes(args):
         return 0
     for s in rows:
         net = s["network"]
-        print(f"{s['source']}: mu={s['mu']} p={s['pressure']:.4g} N'={net['grains']} "
-              f"z={net['z']:.4f} dz={net['delta_z']:.4f} n_dof={s['n_dof']} modes={s['modes']} "
-              f"zero={s['zero_modes']} negative={s['negative_modes']} "
+        head = (f"{s['source']}: mu={s['mu']} p={s['pressure']:.4g} N'={net['grains']} "
+                f"z={net['z']:.4f} dz={net['delta_z']:.4f} n_dof={s['n_dof']} {s['method']}")
+        if s["method"] == "kpm":
+            print(f"{head} moments={s['moments']} vectors={s['vectors']} "
+                  f"lambda in [{s['bounds'][0]:.3g}, {s['bounds'][1]:.4g}]")
+            continue
+        print(f"{head} modes={s['modes']} zero={s['zero_modes']} negative={s['negative_modes']} "
               f"omega=[{_num(s['omega_min'])}, {_num(s['omega_max'])}] "
-              f"max|Im|/|lam|={s['max_imag_ratio']:.1e}")
+              f"exact below {_num(s['omega_exact_max'])} max|Im|/|lam|={s['max_imag_ratio']:.1e}")
     if args.out:
         print(f"wrote {args.out}")
     return 0
@@ -395,9 +404,10 @@ def _group_modes(modes):
     groups = {}
     for m in modes:
         key = (str(m.meta["mu"]), m.meta["pressure_target"], m.meta["variant"],
-               m.meta["friction"], m.meta["mobilized"])
+               m.meta["friction"], m.meta["mobilized"], m.method == "kpm")
         groups.setdefault(key, []).append(m)
-    labels = [f"mu={k[0]}, p={k[1]:g}" + (f", {k[3]}" if k[3] != "packing" else "") for k in groups]
+    labels = [f"mu={k[0]}, p={k[1]:g}" + (f", {k[3]}" if k[3] != "packing" else "") +
+              (", kpm" if k[5] else "") for k in groups]
     return labels, list(groups.values())
 
 
@@ -583,7 +593,7 @@ def _cmd_import(args):
 
 def _add_analysis_options(parser, modes=True):
     from .dynamical import MOBILIZED, VARIANTS
-    from .modes import DEFAULT_K, DENSE_MAX_DOF
+    from .modes import AUTO_DENSE_MAX_DOF, DEFAULT_K, DENSE_MAX_DOF, METHODS
     from .network import FRICTION_MODES
 
     parser.add_argument("--variant", choices=VARIANTS, default="leiden",
@@ -596,6 +606,19 @@ def _add_analysis_options(parser, modes=True):
                         help="fully mobilized contacts keep their springs (stick, default) or "
                         "lose them (slip)")
     if modes:
+        parser.add_argument("--method", choices=METHODS, default="auto",
+                            help=f"dense (all modes), slice (every mode below --omega-max), kpm "
+                            f"(the DOS by the kernel polynomial method) or auto (dense up to "
+                            f"{AUTO_DENSE_MAX_DOF} dof, then slice with --omega-max, else kpm)")
+        parser.add_argument("--omega-max", type=_positive(float, "omega-max"), default=None,
+                            help="slice: every mode with omega / p^(1/6) below this")
+        parser.add_argument("--moments", type=_positive(int, "moments"), default=None,
+                            help="kpm: Chebyshev moments (default: from --resolution, else 1024)")
+        parser.add_argument("--vectors-kpm", dest="kpm_vectors", type=_positive(int, "vectors-kpm"),
+                            default=None, help="kpm: random vectors of the stochastic trace "
+                            "(default 16)")
+        parser.add_argument("--resolution", type=_positive(float, "resolution"), default=None,
+                            help="kpm: largest kernel width at low frequency, in omega / p^(1/6)")
         parser.add_argument("--k", type=_positive(int, "k"), default=None,
                             help="only the lowest K modes (sparse shift-invert); default: all "
                             f"modes (dense) up to {DENSE_MAX_DOF} dof, else the lowest {DEFAULT_K}")

@@ -57,6 +57,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from .dos import DensityOfStates
+from .kpm import RESOLUTION_FRACTION, KPMDensity, KPMSpectrum
 
 WINDOW = (1.0, 3.0)
 #: the systematic windows, as factors of the window's edges
@@ -99,10 +100,11 @@ class Spectrum:
         True if there are realizations to bootstrap (a frequency list of more than one packing).
     """
 
-    def __init__(self, ln_grid, counts, n_modes, top, label="", curve=False):
+    def __init__(self, ln_grid, counts, n_modes, top, label="", curve=False, bottom=0.0):
         self.ln_grid, self.counts = ln_grid, counts
         self.n_modes = np.asarray(n_modes, dtype=float)
         self.top, self.label, self.curve = float(top), str(label), curve
+        self.bottom = float(bottom)
 
     @property
     def n_realizations(self):
@@ -139,12 +141,35 @@ class Spectrum:
 
     @classmethod
     def from_dos(cls, dos, label=None):
-        """From a :class:`fricjam.dos.DensityOfStates`, keeping its packings for the bootstrap."""
+        """From a :class:`fricjam.dos.DensityOfStates` or a :class:`fricjam.kpm.KPMDensity`,
+        keeping its packings for the bootstrap."""
         if label is None:
             label = f"mu={dos.meta.get('mu')}, p={np.mean(dos.meta.get('pressure', [np.nan])):.3g}"
+        if getattr(dos, "method", None) == "kpm":
+            return cls.from_kpm(dos, label)
         parts = dos.realizations or ((dos.omega, dos.n_modes, dos.omega_max),)
         return cls.from_frequencies([p[0] for p in parts], [p[1] for p in parts], label,
                                     top=min(p[2] for p in parts))
+
+    @classmethod
+    def from_kpm(cls, kdos, label=""):
+        """From a :class:`fricjam.kpm.KPMDensity`: each packing's smooth I(omega) as fractional
+        mode counts on the grid (so the bootstrap resamples packings), resolved from
+        :attr:`~fricjam.kpm.KPMDensity.bottom` (a window below it is not fitted) to the top of its
+        range."""
+        lo, hi = kdos.bottom, kdos.omega_max
+        if not 0 < lo < hi:
+            raise UnresolvedStateError(label, f"state {label!r}: the KPM spectrum resolves no "
+                                       f"frequency (kernel width {kdos.resolution(0.0):.4g} at "
+                                       "low frequency); use more moments")
+        ln_grid = np.linspace(math.log(lo) - 0.05, math.log(hi), _GRID)
+        counts, _ = kdos.per_packing(np.exp(ln_grid))
+        n = [s.n_dof - 2 for s in kdos.spectra]
+        counts = np.maximum.accumulate(np.clip(counts, 0.0, None), axis=1)
+        if float(np.interp(math.log(hi), ln_grid, counts.sum(axis=0))) < MIN_MODES:
+            raise UnresolvedStateError(label, f"state {label!r} has fewer than {MIN_MODES} modes "
+                                       "in its resolved range")
+        return cls(ln_grid, counts, n, hi, label, bottom=lo)
 
     @classmethod
     def from_curve(cls, omega, idos, label=""):
@@ -384,7 +409,12 @@ class _Setup:
         for sp, w in zip(self.spectra, omega):
             lo, hi = (self.window[0] * w, self.window[1] * w) if self.units == "x" else self.window
             below = sp.modes_below(lo)
-            if below < MIN_MODES:
+            if lo < sp.bottom:
+                out.append(f"state {sp.label!r}: the window starts at omega = {lo:.4g}, below the "
+                           f"range its KPM spectrum resolves (kernel width > "
+                           f"{100 * RESOLUTION_FRACTION:g} % of omega under {sp.bottom:.4g}); use "
+                           "more moments")
+            elif below < MIN_MODES:
                 out.append(f"state {sp.label!r}: only {below:.0f} modes below the window (omega < "
                            f"{lo:.4g}); at least {MIN_MODES} are needed: pool more packings or "
                            "use a larger window")
@@ -467,13 +497,14 @@ def as_spectrum(state, label=""):
     """A :class:`Spectrum` from a Spectrum, a DensityOfStates, or a sequence of Modes."""
     if isinstance(state, Spectrum):
         return state
-    if isinstance(state, DensityOfStates):
+    if isinstance(state, (DensityOfStates, KPMDensity)):
         return Spectrum.from_dos(state, label or None)
     from .dos import density_of_states
     from .modes import Modes
 
     state = list(state)
-    if state and all(isinstance(m, Modes) for m in state):
+    if state and (all(isinstance(m, Modes) for m in state)
+                  or all(isinstance(m, KPMSpectrum) for m in state)):
         return Spectrum.from_dos(density_of_states(state), label or None)
     raise TypeError("a state must be a Spectrum, a DensityOfStates or a list of Modes; for raw "
                     "frequencies or an I(omega) curve use Spectrum.from_frequencies / from_curve")

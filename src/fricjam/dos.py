@@ -8,8 +8,9 @@ False: Hertz stiffness grows as ``p^(1/3)``, so this brings the spectra of diffe
 one axis.  The integrated DOS ``I(omega)``, the fraction of modes at or below omega, needs no
 binning.
 
-A partial spectrum (the lowest k modes of a large packing) gives the exact ``I(omega)`` up to its
-highest computed frequency, :attr:`DensityOfStates.omega_max`; above it nothing is claimed.
+A partial spectrum gives the exact ``I(omega)`` up to :attr:`DensityOfStates.omega_max`: the cut
+of a sliced spectrum (every mode below it), or the highest computed frequency of the lowest k;
+above it nothing is claimed.  KPM spectra pool into a :class:`fricjam.kpm.KPMDensity`.
 """
 
 import math
@@ -54,9 +55,16 @@ class DensityOfStates:
     meta: dict = field(default_factory=dict)
     realizations: tuple = field(default=(), repr=False)
 
+    method = "modes"
+
     @property
     def complete(self):
         return math.isinf(self.omega_max)
+
+    @property
+    def range_top(self):
+        """The top of the frequencies to show: the highest mode, or :attr:`omega_max`."""
+        return float(self.omega[-1]) if self.complete else self.omega_max
 
     def integrated(self, omega):
         """I(omega): fraction of modes with frequency <= omega (NaN above :attr:`omega_max`)."""
@@ -108,19 +116,26 @@ def density_of_states(modes, scale=True):
 
     Parameters
     ----------
-    modes : sequence of fricjam.modes.Modes
+    modes : sequence of fricjam.modes.Modes, or of fricjam.kpm.KPMSpectrum
         One per packing, all of the same mu, computed with the same variant, friction and
-        mobilized options and network thresholds.
+        mobilized options and network thresholds; eigenvalue spectra (dense, slices, lowest k)
+        or KPM spectra, not both.
     scale : bool
         Divide frequencies by p^(1/6).
 
     Returns
     -------
-    DensityOfStates
+    DensityOfStates, or fricjam.kpm.KPMDensity for KPM spectra
     """
+    from .kpm import KPMDensity, KPMSpectrum
+
     modes = list(modes)
     if not modes:
         raise ValueError("density_of_states needs at least one set of modes, got none")
+    kinds = {isinstance(m, KPMSpectrum) for m in modes}
+    if len(kinds) > 1:
+        raise ValueError("cannot pool KPM spectra with eigenvalue spectra (dense, slices); use one "
+                         "method for the packings of a state")
     def key(m):
         net = m.meta.get("network", {})
         return tuple(str(m.meta.get(k)) for k in _OPTIONS) + (net.get("f_tol"), net.get("mobilized_tol"))
@@ -129,16 +144,18 @@ def density_of_states(modes, scale=True):
     if len(options) > 1:
         raise ValueError(f"cannot pool spectra with different options {sorted(options)} "
                          f"({', '.join(_OPTIONS)}, f_tol, mobilized_tol)")
+    meta = {k: modes[0].meta.get(k) for k in _OPTIONS}
+    meta["pressure"] = [m.meta["pressure"] for m in modes]
+    factors = [m.meta["pressure"] ** (1 / 6) if scale else 1.0 for m in modes]
+    if kinds == {True}:
+        return KPMDensity(spectra=tuple(modes), factors=tuple(factors), scaled=scale, meta=meta)
     parts = []
-    for m in modes:
-        factor = m.meta["pressure"] ** (1 / 6) if scale else 1.0
-        top = math.inf if m.complete else float(m.frequencies[-1]) / factor
-        parts.append((np.sort(m.vibrational() / factor), m.n_dof - N_TRANSLATIONS, top))
+    for m, factor in zip(modes, factors):
+        parts.append((np.sort(m.vibrational() / factor), m.n_dof - N_TRANSLATIONS,
+                      m.exact_top / factor))
     omegas = [p[0] for p in parts]
     n_modes = sum(p[1] for p in parts)
     top = min(p[2] for p in parts)
-    meta = {k: modes[0].meta.get(k) for k in _OPTIONS}
-    meta["pressure"] = [m.meta["pressure"] for m in modes]
     return DensityOfStates(omega=np.sort(np.concatenate(omegas)), n_modes=n_modes,
                            omega_max=top, scaled=scale, n_packings=len(modes), meta=meta,
                            realizations=tuple(parts))

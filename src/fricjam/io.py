@@ -10,9 +10,17 @@ Packing layout (schema version :data:`SCHEMA`):
   ``units`` attribute.
 
 Modes layout (format ``"fricjam-modes"``, schema :data:`MODES_SCHEMA`): one group ``modes_0000``,
-``modes_0001``, ... per packing, with datasets ``eigenvalues``, ``imag`` and, if computed,
-``participation`` and ``rotational_weight``, and attributes ``n_dof``, ``complete``, ``norm``,
-``zero_tol`` and ``meta`` (JSON: packing, analysis options, network summary, source file).
+``modes_0001``, ... per packing, with attributes ``method`` (``"dense"``, ``"slice"``,
+``"lowest"`` or ``"kpm"``), ``n_dof``, ``norm`` and ``meta`` (JSON: packing, analysis options,
+network summary, source file, method), and
+
+* for eigenvalue spectra: datasets ``eigenvalues``, ``imag`` and, if computed, ``participation``
+  and ``rotational_weight``; attributes ``complete``, ``zero_tol`` and, for a slice, ``cut`` (every
+  eigenvalue below it is present);
+* for ``"kpm"``: dataset ``moments`` (vectors x moments) and attribute ``bounds``.
+
+Schema 1 files (fricjam 0.1: eigenvalue spectra, no ``method``) are read as ``"dense"`` or
+``"lowest"``.
 
 Files are written to a temporary name in the target directory and renamed, so a killed writer
 never leaves a partial file under the final name.
@@ -26,6 +34,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 import h5py
+import numpy as np
 
 from .contact import ContactLaw
 from .packing import Convergence, Packing
@@ -36,7 +45,9 @@ os.umask(_UMASK)
 FORMAT = "fricjam-packing"
 SCHEMA = 1
 MODES_FORMAT = "fricjam-modes"
-MODES_SCHEMA = 1
+MODES_SCHEMA = 2
+#: modes schemas this version reads (1: eigenvalues only, fricjam 0.1)
+MODES_SCHEMAS = (1, 2)
 
 _UNITS = {
     "positions": "<D>", "radii": "<D>", "cell": "<D>", "angles": "rad",
@@ -153,14 +164,17 @@ def _open(path, fmt, schema, kind):
             raise ValueError(f"{str(path)!r} is not a fricjam {kind} file (format attribute "
                              f"{fmt!r} missing)")
         found = int(f.attrs.get("schema", -1))
-        if found != schema:
+        schemas = schema if isinstance(schema, tuple) else (schema,)
+        if found not in schemas:
             f.close()
-            raise ValueError(f"{str(path)!r} has {kind} schema {found}; this fricjam reads schema {schema}")
+            raise ValueError(f"{str(path)!r} has {kind} schema {found}; this fricjam reads "
+                             f"schema {', '.join(map(str, schemas))}")
     return f
 
 
 def save_modes(modes, path):
-    """Write a non-empty list of :class:`fricjam.modes.Modes` to one HDF5 file (atomically)."""
+    """Write a non-empty list of :class:`fricjam.modes.Modes` and
+    :class:`fricjam.kpm.KPMSpectrum` to one HDF5 file (atomically)."""
     from . import __version__
 
     modes = list(modes)
@@ -172,36 +186,53 @@ def save_modes(modes, path):
         f.attrs["fricjam_version"] = __version__
         for k, m in enumerate(modes):
             g = f.create_group(f"modes_{k:04d}")
+            g.attrs["method"] = m.method
+            g.attrs["n_dof"] = m.n_dof
+            g.attrs["norm"] = m.norm
+            g.attrs["meta"] = json.dumps(m.meta)
+            if m.method == "kpm":
+                g.create_dataset("moments", data=m.moments)
+                g.attrs["bounds"] = np.asarray(m.bounds, dtype=np.float64)
+                continue
             g.create_dataset("eigenvalues", data=m.eigenvalues).attrs["units"] = "1/t0^2"
             g.create_dataset("imag", data=m.imag).attrs["units"] = "1/t0^2"
             for name in ("participation", "rotational_weight"):
                 if getattr(m, name) is not None:
                     g.create_dataset(name, data=getattr(m, name))
-            g.attrs["n_dof"] = m.n_dof
             g.attrs["complete"] = m.complete
             g.attrs["zero_tol"] = m.zero_tol
-            g.attrs["norm"] = m.norm
-            g.attrs["meta"] = json.dumps(m.meta)
+            if m.cut is not None:
+                g.attrs["cut"] = m.cut
     return Path(path)
 
 
 def load_modes(path):
-    """Read the list of :class:`fricjam.modes.Modes` written by :func:`save_modes`."""
+    """Read the list of spectra written by :func:`save_modes` (schema 1 or 2)."""
+    from .kpm import KPMSpectrum
     from .modes import Modes
 
     path = Path(path)
-    with _open(path, MODES_FORMAT, MODES_SCHEMA, "modes") as f:
+    with _open(path, MODES_FORMAT, MODES_SCHEMAS, "modes") as f:
         out = []
         try:
             for name in sorted(f):
                 g = f[name]
+                meta = json.loads(g.attrs["meta"])
+                common = dict(n_dof=int(g.attrs["n_dof"]), norm=float(g.attrs["norm"]), meta=meta)
+                method = str(g.attrs.get("method", ""))
+                if method == "kpm":
+                    out.append(KPMSpectrum(moments=g["moments"][()],
+                                           bounds=tuple(float(b) for b in g.attrs["bounds"]),
+                                           **common))
+                    continue
+                complete = bool(g.attrs["complete"])
                 out.append(Modes(
-                    eigenvalues=g["eigenvalues"][()], imag=g["imag"][()],
-                    n_dof=int(g.attrs["n_dof"]), complete=bool(g.attrs["complete"]),
+                    eigenvalues=g["eigenvalues"][()], imag=g["imag"][()], complete=complete,
                     participation=g["participation"][()] if "participation" in g else None,
                     rotational_weight=g["rotational_weight"][()] if "rotational_weight" in g else None,
-                    norm=float(g.attrs["norm"]), meta=json.loads(g.attrs["meta"]),
-                    zero_tol=float(g.attrs["zero_tol"])))
+                    zero_tol=float(g.attrs["zero_tol"]),
+                    method=method or ("dense" if complete else "lowest"),
+                    cut=float(g.attrs["cut"]) if "cut" in g.attrs else None, **common))
         except (KeyError, TypeError, json.JSONDecodeError) as e:
             raise ValueError(f"{str(path)!r} is a corrupt modes file: {e}") from None
         if not out:

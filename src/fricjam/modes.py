@@ -5,11 +5,24 @@ Frequencies are ``omega = sqrt(lambda)`` of ``D = M^(-1/2) K M^(-1/2)``; an unst
 ``"full"`` variant ``omega`` is taken from ``Re lambda`` and the largest ``|Im lambda| / |lambda|``
 is reported.
 
-Solvers: the whole spectrum by dense LAPACK (``dsyevd`` for the symmetric variants, ``dgeev`` for
-``"full"``) up to :data:`DENSE_MAX_DOF` degrees of freedom (about 1.7 GiB of matrix, some minutes
-on two cores); the lowest ``k`` modes by sparse shift-invert Lanczos (ARPACK with a SuperLU
-factorization of ``D - sigma I``, ``sigma`` slightly below zero) when ``k`` is given or the matrix
-is larger.
+Methods (``method``):
+
+``"dense"``
+    the whole spectrum by dense LAPACK (``dsyevd`` for the symmetric variants, ``dgeev`` for
+    ``"full"``), up to :data:`DENSE_MAX_DOF` degrees of freedom (about 1.7 GiB of matrix);
+``"slice"``
+    every mode below ``omega_max``, exactly and each once (:mod:`fricjam.slicing`: shift-invert
+    Lanczos slices checked by Sylvester inertia counts); symmetric variants only;
+``"kpm"``
+    the density of states by the kernel polynomial method (:mod:`fricjam.kpm`): no eigenvalues,
+    Chebyshev moments with a stated resolution and error bars; returns a
+    :class:`fricjam.kpm.KPMSpectrum`; symmetric variants only;
+``"auto"`` (default)
+    dense up to :data:`AUTO_DENSE_MAX_DOF` (where it is the fastest path, benchmarks/README.md),
+    else ``"slice"`` if ``omega_max`` is given, else ``"kpm"``.
+
+With ``k=`` the lowest ``k`` modes by shift-invert Lanczos (ARPACK with a SuperLU factorization of
+``D - sigma I``, ``sigma`` slightly below zero; method ``"lowest"``).
 
 Zero modes are eigenvalues with ``|lambda| <= zero_tol * ||D||_inf`` (the largest absolute row
 sum of D, an upper bound on lambda_max that does not depend on how many modes were computed;
@@ -22,6 +35,7 @@ complex plane; a complex pair can be split at the boundary, so the partial spect
 up to a few modes below its top.
 """
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,8 +45,13 @@ import scipy.sparse.linalg as spla
 from .dynamical import dynamical_matrix
 from .packing import _jsonable
 
-#: largest matrix solved densely by default (N = 5000 grains with rotations)
+#: largest matrix solved densely at all (N = 5000 grains with rotations)
 DENSE_MAX_DOF = 15000
+#: largest matrix the "auto" method solves densely (N ~ 2000 grains with rotations; above it KPM
+#: is faster for the DOS, benchmarks/README.md)
+AUTO_DENSE_MAX_DOF = 6000
+#: spectrum methods
+METHODS = ("auto", "dense", "slice", "kpm")
 #: relative eigenvalue threshold of a zero mode
 ZERO_TOL = 1e-10
 #: number of modes computed by the sparse solver when the matrix is too large and k is not given
@@ -66,8 +85,13 @@ class Modes:
         ||D||_inf, the scale of the zero-mode threshold [1 / t0^2].
     meta : dict
         Packing and analysis description (mu, pressure, N, N', variant, friction, mobilized,
-        network summary, source), JSON-ready.
+        network summary, source, method), JSON-ready.
     zero_tol : float
+    method : str
+        ``"dense"`` (complete), ``"slice"`` (every mode below ``cut``) or ``"lowest"`` (the
+        lowest k).
+    cut : float or None
+        For ``"slice"``: the eigenvalue below which every mode is present [1 / t0^2].
     """
 
     eigenvalues: np.ndarray
@@ -80,6 +104,18 @@ class Modes:
     norm: float = 0.0
     meta: dict = field(default_factory=dict)
     zero_tol: float = ZERO_TOL
+    method: str = "dense"
+    cut: float | None = None
+
+    @property
+    def exact_top(self):
+        """The frequency up to which the spectrum is exact: inf if complete, sqrt(cut) for a
+        slice, the top computed frequency for the lowest k [1 / t0]."""
+        if self.complete:
+            return math.inf
+        if self.cut is not None:
+            return math.sqrt(self.cut)
+        return float(self.frequencies[-1])
 
     @property
     def frequencies(self):
@@ -128,14 +164,16 @@ class Modes:
             "zero_modes": self.n_zero, "negative_modes": self.n_negative,
             "omega_min": float(omega[omega > 0].min()) if np.any(omega > 0) else None,
             "omega_max": float(omega.max()) if len(omega) else None,
-            "max_imag_ratio": self.max_imag_ratio,
+            "max_imag_ratio": self.max_imag_ratio, "method": self.method,
+            "omega_exact_max": None if self.complete else self.exact_top,
         }
 
 
 def vibrational_modes(packing, variant="leiden", friction="packing", mobilized="stick", *,
-                      k=None, vectors=False, dense_max=DENSE_MAX_DOF, zero_tol=ZERO_TOL,
-                      force=False, source=None, **network):
-    """Eigenmodes of a packing's dynamical matrix.
+                      k=None, vectors=False, method="auto", omega_max=None, n_moments=None,
+                      n_vectors=None, resolution=None, seed=0, dense_max=DENSE_MAX_DOF,
+                      zero_tol=ZERO_TOL, force=False, source=None, progress=None, **network):
+    """Eigenmodes, or the KPM spectral density, of a packing's dynamical matrix.
 
     Parameters
     ----------
@@ -143,10 +181,22 @@ def vibrational_modes(packing, variant="leiden", friction="packing", mobilized="
     variant, friction, mobilized : str
         Matrix options of :func:`fricjam.dynamical.dynamical_matrix`.
     k : int, optional
-        Compute only the lowest ``k`` modes (sparse shift-invert).  By default the whole spectrum
-        when the matrix has at most ``dense_max`` rows, else the lowest :data:`DEFAULT_K`.
+        Compute only the lowest ``k`` modes (sparse shift-invert; method ``"lowest"``).
     vectors : bool
-        Also compute eigenvectors, participation ratios and rotational weights (slower).
+        Also compute eigenvectors, participation ratios and rotational weights (dense or lowest
+        k only).
+    method : {"auto", "dense", "slice", "kpm"}
+        See the module docstring.
+    omega_max : float, optional
+        ``"slice"``: every mode with omega < omega_max [1 / t0, unscaled].
+    n_moments, n_vectors : int, optional
+        ``"kpm"``: Chebyshev moments (default: enough for ``resolution``, else
+        :data:`fricjam.kpm.MOMENTS`) and random vectors (:data:`fricjam.kpm.VECTORS`).
+    resolution : float, optional
+        ``"kpm"``: the largest kernel width wanted at low frequency [1 / t0]; too few
+        ``n_moments`` for it is an error.
+    seed : int
+        ``"kpm"``: seed of the random vectors.
     dense_max : int
         Largest matrix solved densely.
     zero_tol : float
@@ -155,45 +205,80 @@ def vibrational_modes(packing, variant="leiden", friction="packing", mobilized="
         Analyse a packing that is not converged.
     source : str, optional
         Where the packing came from (recorded in ``meta``).
+    progress : callable, optional
+        ``"slice"``: ``progress(found, total)`` after each slice.
     **network
         ``f_tol``, ``mobilized_tol``, ``remove_rattlers`` for the contact network.
 
     Returns
     -------
-    Modes
+    Modes or fricjam.kpm.KPMSpectrum
     """
     if k is not None and (int(k) != k or k < N_TRANSLATIONS + 1):
         raise ValueError(f"k must be an integer >= {N_TRANSLATIONS + 1} (the translations and at "
                          f"least one vibrational mode), got {k!r}")
     if not (0 < zero_tol < 1):
         raise ValueError(f"zero_tol must be in (0, 1), got {zero_tol!r}")
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {list(METHODS)}, got {method!r}")
+    if k is not None and method not in ("auto", "dense"):
+        raise ValueError(f"k (the lowest k modes) does not go with method={method!r}")
+    if omega_max is not None and not (isinstance(omega_max, (int, float)) and omega_max > 0
+                                      and math.isfinite(omega_max)):
+        raise ValueError(f"omega_max must be a positive frequency, got {omega_max!r}")
+    if method == "slice" and omega_max is None:
+        raise ValueError("method 'slice' needs omega_max, the frequency below which every mode "
+                         "is computed")
     dm = dynamical_matrix(packing, variant, friction, mobilized, force=force, **network)
     d = dm.matrix()
     n = dm.n_dof
-    if k is None and n > dense_max:
-        k = DEFAULT_K
-    if k is not None and k >= n - 1:
-        k = None  # ARPACK needs k < n - 1: solve densely
-    if k is None:
-        lam, imag, vec = _dense(d, dm.symmetric, vectors)
-    else:
-        lam, imag, vec = _sparse(d, dm.symmetric, int(k), vectors)
-    part = rot = None
-    if vec is not None:
-        part, rot = mode_shape(vec, dm.dof_per_grain)
-    net = dm.network
-    meta = {
+    if method == "auto":
+        if k is not None or n <= min(AUTO_DENSE_MAX_DOF, dense_max):
+            method = "dense"
+        else:
+            method = "slice" if omega_max is not None else "kpm"
+    if method in ("slice", "kpm") and not dm.symmetric:
+        raise ValueError(f"method {method!r} needs a symmetric matrix; the {variant!r} matrix of "
+                         "this packing is not (use method='dense')")
+    if vectors and method in ("slice", "kpm"):
+        raise ValueError(f"vectors are computed by the dense and lowest-k solvers, not {method!r}")
+    norm = float(abs(d).sum(axis=1).max())
+    meta = _jsonable({
         "n": packing.n, "mu": packing.mu, "pressure": packing.pressure,
         "pressure_target": packing.pressure_target, "seed": packing.seed,
         "variant": variant, "friction": friction, "mobilized": mobilized,
         "tangential": packing.law.tangential, "lever_arm": packing.law.lever_arm,
         "shape": packing.shape, "converged": packing.converged, "source": source,
-        "network": net.summary(),
-    }
-    norm = float(abs(d).sum(axis=1).max())
-    return Modes(eigenvalues=lam, imag=imag, n_dof=n, complete=k is None, participation=part,
-                 rotational_weight=rot, vectors=vec if vectors else None, norm=norm,
-                 meta=_jsonable(meta), zero_tol=zero_tol)
+        "network": dm.network.summary(), "method": method,
+    })
+    if method == "kpm":
+        from .kpm import kpm_spectrum
+
+        return kpm_spectrum(d, n_moments, n_vectors, resolution, seed, meta, norm)
+    cut = None
+    if method == "slice":
+        from .slicing import eigenvalues_below
+
+        cut = float(omega_max) ** 2
+        lam = eigenvalues_below(d, cut, progress=progress)
+        imag, vec = np.zeros_like(lam), None
+    else:
+        if k is None and n > dense_max:
+            k = DEFAULT_K
+        if k is not None and k >= n - 1:
+            k = None  # ARPACK needs k < n - 1: solve densely
+        if k is None:
+            lam, imag, vec = _dense(d, dm.symmetric, vectors)
+        else:
+            lam, imag, vec = _sparse(d, dm.symmetric, int(k), vectors)
+            method = "lowest"
+    part = rot = None
+    if vec is not None:
+        part, rot = mode_shape(vec, dm.dof_per_grain)
+    return Modes(eigenvalues=lam, imag=imag, n_dof=n, complete=method == "dense",
+                 participation=part, rotational_weight=rot, vectors=vec if vectors else None,
+                 norm=norm, meta={**meta, "method": method}, zero_tol=zero_tol, method=method,
+                 cut=cut)
 
 
 def spectrum_edge(dm, zero_tol=ZERO_TOL, k=8):

@@ -20,7 +20,7 @@ def plot_dos(states, ax=None, labels=None, integrated=False, bin_width=None):
 
     Parameters
     ----------
-    states : DensityOfStates or sequence of them
+    states : DensityOfStates or KPMDensity, or a sequence of them
     ax : matplotlib.axes.Axes, optional
         Axes to draw on; a new figure's by default.
     labels : sequence of str, optional
@@ -35,8 +35,9 @@ def plot_dos(states, ax=None, labels=None, integrated=False, bin_width=None):
     matplotlib.axes.Axes
     """
     from .dos import DensityOfStates
+    from .kpm import KPMDensity
 
-    if isinstance(states, DensityOfStates):
+    if isinstance(states, (DensityOfStates, KPMDensity)):
         states = [states]
     ax = _axes(ax)
     if labels is None:
@@ -44,8 +45,9 @@ def plot_dos(states, ax=None, labels=None, integrated=False, bin_width=None):
     for s, label in zip(states, labels):
         if integrated:
             omega, value = s.curve()
-            keep = omega > 0
-            ax.loglog(omega[keep], value[keep], label=label, drawstyle="steps-post")
+            keep = (omega > getattr(s, "bottom", 0.0)) & (value > 0)  # KPM: its resolved range
+            ax.loglog(omega[keep], value[keep], label=label,
+                      drawstyle="default" if s.method == "kpm" else "steps-post")
         else:
             edges, density = s.histogram(bin_width=bin_width)
             ax.stairs(density, edges, label=label)

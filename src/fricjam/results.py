@@ -96,7 +96,7 @@ def collect(root):
         modes = [m for t in tasks for m in load_modes(root / "tasks" / t / "modes.h5")]
         d = density_of_states(modes)
         pooled[mu, p] = d
-        top = max(top, float(d.omega[-1]))
+        top = max(top, float(d.range_top))
         try:
             spectra.append(Spectrum.from_dos(d, f"mu={mu}, p={p:g}"))
             keys.append((mu, p))

@@ -11,7 +11,7 @@ A study is a TOML file (or a built-in preset) with these keys (unknown keys are 
     [law]          # ContactLaw fields except mu (tangential, lever_arm, poisson, ...)
     [protocol]     # Protocol fields (phi0, gamma_factor, relax, max_steps, ...)
     [tolerances]   # Tolerances fields
-    [analysis]     # variant, mobilized (friction follows mu: "0" -> off, "0+" -> on)
+    [analysis]     # variant, mobilized, method (friction follows mu: "0" -> off, "0+" -> on)
 
 Every (mu, p, realization) is a **task** whose identity is a hash of its resolved parameters.
 A task prepares (or reuses) its packing, stored under ``packings/<packing hash>.h5`` (the mu = 0
@@ -46,7 +46,7 @@ PRESETS = {
 }
 _TOP = {"name", "n", "mu", "pressure", "realizations", "seed", "law", "protocol", "tolerances",
         "analysis"}
-_ANALYSIS = {"variant": "leiden", "mobilized": "stick"}
+_ANALYSIS = {"variant": "leiden", "mobilized": "stick", "method": "auto"}
 #: version of the task definition, part of every task's identity
 TASK_SCHEMA = 1
 
@@ -162,6 +162,11 @@ def validate_study(raw):
     from .dynamical import check_options
 
     check_options(analysis["variant"], "packing", analysis["mobilized"])
+    from .modes import METHODS
+
+    if analysis["method"] not in METHODS:
+        raise ValueError(f"[analysis] method must be one of {list(METHODS)}, got "
+                         f"{analysis['method']!r}")
     protocol = Protocol(**raw.get("protocol", {}))
     tolerances = Tolerances(**raw.get("tolerances", {}))
     law = ContactLaw(mu=0.5, **raw.get("law", {}))  # validates the fields
@@ -289,13 +294,15 @@ def _run_task(task, root, out):
     else:
         a = task.study.analysis
         modes = vibrational_modes(pk, a["variant"], friction_mode(task.mu), a["mobilized"],
+                                  method=a.get("method", "auto"),
                                   source=str(pk_path.relative_to(root)))
         save_modes([modes], out / "modes.h5")
         net = modes.meta["network"]
         row.update({"z": net["z"], "z_all": net["z_all"], "rattler_fraction": net["rattler_fraction"],
                     "mobilized_fraction": net["mobilized_fraction"], "n_m": net["n_m"],
-                    "delta_z": net["delta_z"], "zero_modes": modes.n_zero,
-                    "negative_modes": modes.n_negative})
+                    "delta_z": net["delta_z"], "method": modes.method,
+                    "zero_modes": None if modes.method == "kpm" else modes.n_zero,
+                    "negative_modes": None if modes.method == "kpm" else modes.n_negative})
         try:
             m = elastic_moduli(pk, a["variant"], friction_mode(task.mu), a["mobilized"])
             row.update({"K": m.bulk, "G": m.shear, "G1": m.shear_1, "G2": m.shear_2,

@@ -1,0 +1,137 @@
+"""Spectra at scale: KPM density of states, inertia counts, spectrum slicing, methods (issue 12)."""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+import fricjam
+from fricjam.dynamical import dynamical_matrix
+from fricjam.kpm import KPMSpectrum, kpm_moments
+from fricjam.slicing import count_below, eigenvalues_below
+
+
+@pytest.fixture(scope="module", params=[0.5, 0.0], ids=["frictional", "frictionless"])
+def matrix(request):
+    """A packing's dynamical matrix and its dense spectrum (N = 600)."""
+    pk = fricjam.prepare(600, request.param, 1e-4, seed=2)
+    assert pk.converged
+    dm = dynamical_matrix(pk)
+    d = dm.matrix()
+    return pk, dm, d, np.linalg.eigvalsh(d.toarray())
+
+
+def exact_idos(lam, omega):
+    """Dense I(omega) without the two translations."""
+    w = np.sqrt(np.clip(np.sort(lam)[2:], 0, None))
+    return np.searchsorted(w, omega, side="right") / len(w), w
+
+
+def test_kpm_integrated_dos_against_dense(matrix):
+    """|I_KPM - I| is within 3 stochastic errors plus the change of I within two kernel widths,
+    at every frequency; more vectors shrink the stochastic error as 1/sqrt(R), more moments the
+    kernel width as 1/(M + 1)."""
+    _, dm, d, lam = matrix
+    top = math.sqrt(lam.max())
+    omega = np.linspace(0.02, 0.98, 200) * top
+    dev = {}
+    for m, r in ((256, 8), (1024, 8), (1024, 64)):
+        mu, bounds = kpm_moments(d, m, r, seed=3)
+        ks = KPMSpectrum(mu, bounds, dm.n_dof)
+        i, err = ks.integrated(omega)
+        exact, w = exact_idos(lam, omega)
+        res = ks.resolution(omega)
+        span = (np.searchsorted(w, omega + 2 * res) - np.searchsorted(w, omega - 2 * res)) / len(w)
+        assert np.all(np.abs(i - exact) <= 3 * err + span + 1e-12), (m, r)
+        dev[m, r] = (np.abs(i - exact).max(), err.mean(), ks.resolution(0.0))
+    assert dev[1024, 8][2] == pytest.approx(dev[256, 8][2] * 257 / 1025)
+    assert dev[1024, 64][1] == pytest.approx(dev[1024, 8][1] / math.sqrt(8), rel=0.35)
+    assert dev[1024, 64][0] < dev[256, 8][0]
+
+
+def test_kpm_resolution_is_uniform_in_omega_at_low_frequency(matrix):
+    _, dm, d, lam = matrix
+    mu, bounds = kpm_moments(d, 512, 4, seed=0)
+    ks = KPMSpectrum(mu, bounds, dm.n_dof)
+    top = ks.omega_top
+    low = ks.resolution(np.array([1e-3, 0.02, 0.05]) * top)
+    assert low == pytest.approx(math.pi * top / (2 * 513), rel=2e-3)  # the documented limit
+    assert ks.resolution(0.9 * top) < 0.5 * low[0]  # narrower near the top edge
+
+
+def test_inertia_counts_equal_dense_counts(matrix):
+    _, _, d, lam = matrix
+    top = lam.max()
+    for frac in (1e-3, 1e-2, 0.05, 0.3, 0.7):
+        assert count_below(d, frac * top) == np.count_nonzero(lam < frac * top)
+    # a shift between two modes closer than 1e-8 relative: two copies of the matrix, one scaled
+    double = sp.block_diag([d, d * (1 + 3e-9)], format="csr")
+    pair = np.sort(lam)[40]
+    assert count_below(double, pair * (1 + 1.5e-9)) == 2 * np.count_nonzero(lam < pair) + 1
+    # a shift on an eigenvalue, to 1e-13 relative, is refused
+    with pytest.raises(ValueError, match="eigenvalue"):
+        count_below(d, pair * (1 + 1e-13))
+
+
+def test_slices_glued_give_every_low_mode_once(matrix):
+    _, _, d, lam = matrix
+    cut = 0.04 * lam.max()
+    got = eigenvalues_below(d, cut, k=60)  # several slices
+    want = lam[lam < cut]
+    assert len(got) == len(want) == count_below(d, cut)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * lam.max())
+
+
+def test_methods_and_their_errors(matrix):
+    pk, dm, d, lam = matrix
+    top = math.sqrt(lam.max())
+    dense = fricjam.vibrational_modes(pk, method="dense")
+    sliced = fricjam.vibrational_modes(pk, method="slice", omega_max=0.2 * top)
+    assert sliced.method == "slice" and not sliced.complete
+    assert sliced.exact_top == pytest.approx(0.2 * top)
+    np.testing.assert_allclose(sliced.eigenvalues, dense.eigenvalues[:len(sliced.eigenvalues)],
+                               atol=1e-10 * lam.max())
+    dos = fricjam.density_of_states([sliced])
+    assert dos.omega_max == pytest.approx(0.2 * top / pk.pressure ** (1 / 6))
+    kpm = fricjam.vibrational_modes(pk, method="kpm", n_moments=256, n_vectors=4)
+    assert kpm.method == "kpm" and kpm.n_moments == 256
+    assert fricjam.vibrational_modes(pk).method == "dense"  # auto: dense at this size
+    with pytest.raises(ValueError, match="needs omega_max"):
+        fricjam.vibrational_modes(pk, method="slice")
+    with pytest.raises(ValueError, match="n_moments >= "):
+        fricjam.vibrational_modes(pk, method="kpm", n_moments=64, resolution=1e-3 * top)
+    with pytest.raises(ValueError, match="method must be one of"):
+        fricjam.vibrational_modes(pk, method="lanczos")
+    with pytest.raises(ValueError, match="cannot pool KPM spectra with eigenvalue"):
+        fricjam.density_of_states([kpm, dense])
+    if pk.mu > 0:
+        with pytest.raises(ValueError, match="needs a symmetric matrix"):
+            fricjam.vibrational_modes(pk, "full", method="kpm")
+
+
+def test_spectra_of_every_method_round_trip(matrix, tmp_path):
+    pk, _, _, lam = matrix
+    top = math.sqrt(lam.max())
+    spectra = [fricjam.vibrational_modes(pk, method="dense"),
+               fricjam.vibrational_modes(pk, method="slice", omega_max=0.1 * top),
+               fricjam.vibrational_modes(pk, method="kpm", n_moments=64, n_vectors=2)]
+    back = fricjam.load_modes(fricjam.save_modes(spectra, tmp_path / "m.h5"))
+    assert [s.method for s in back] == ["dense", "slice", "kpm"]
+    assert back[1].cut == spectra[1].cut and back[1].eigenvalues.tobytes() == spectra[1].eigenvalues.tobytes()
+    assert back[2].moments.tobytes() == spectra[2].moments.tobytes() and back[2].bounds == spectra[2].bounds
+
+
+def test_schema_1_modes_files_load(tmp_path):
+    """A modes file of fricjam 0.1 (schema 1, no method) reads as a dense spectrum."""
+    import h5py
+
+    pk = fricjam.prepare(64, 0.5, 1e-3, seed=1)
+    m = fricjam.vibrational_modes(pk)
+    path = fricjam.save_modes([m], tmp_path / "m.h5")
+    with h5py.File(path, "r+") as f:  # what fricjam 0.1 wrote
+        f.attrs["schema"] = 1
+        del f["modes_0000"].attrs["method"]
+    (old,) = fricjam.load_modes(path)
+    assert old.method == "dense" and old.complete
+    assert old.eigenvalues.tobytes() == m.eigenvalues.tobytes()
