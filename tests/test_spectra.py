@@ -135,3 +135,38 @@ def test_schema_1_modes_files_load(tmp_path):
     (old,) = fricjam.load_modes(path)
     assert old.method == "dense" and old.complete
     assert old.eigenvalues.tobytes() == m.eigenvalues.tobytes()
+
+
+@pytest.fixture(scope="module")
+def two_states():  # (about 20 s: the omega* comparison is a slow validation)
+    """Two frictional states, three N = 500 packings each, with dense spectra."""
+    states = []
+    for p in (1e-4, 2e-3):
+        pks = [fricjam.prepare(500, 0.5, p, seed=s) for s in range(3)]
+        assert all(pk.converged for pk in pks)
+        states.append((pks, [fricjam.vibrational_modes(pk, method="dense") for pk in pks]))
+    return states
+
+
+@pytest.mark.slow
+def test_omega_star_of_every_method_agrees_with_dense(two_states):
+    """omega* from sliced spectra (every mode below 4 omega*) and from KPM spectra equals the
+    dense omega* within the errors."""
+    dense = fricjam.omega_star([m for _, m in two_states], n_bootstrap=50)
+    sliced, kpm = [], []
+    for (pks, _), w in zip(two_states, dense.omega_star):
+        sliced.append([fricjam.vibrational_modes(pk, method="slice",
+                                                 omega_max=4 * w * pk.pressure ** (1 / 6))
+                       for pk in pks])
+        kpm.append([fricjam.vibrational_modes(pk, method="kpm", n_moments=2048, n_vectors=24,
+                                              seed=k) for k, pk in enumerate(pks)])
+    for states in (sliced, kpm):
+        res = fricjam.omega_star(states, n_bootstrap=50)
+        err = np.hypot(res.error, dense.error)
+        assert np.all(np.abs(np.log(res.omega_star / dense.omega_star)) <= 2 * err + 0.02), \
+            (res.omega_star, dense.omega_star, err)
+    # a window beyond a slice's exact range is not fitted, but reported
+    short = [[fricjam.vibrational_modes(pk, method="slice", omega_max=1.5 * w * pk.pressure ** (1 / 6))
+              for pk in pks] for (pks, _), w in zip(two_states, dense.omega_star)]
+    with pytest.raises(fricjam.collapse.UnresolvedStateError, match="window"):
+        fricjam.omega_star(short, n_bootstrap=0)

@@ -33,8 +33,11 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from numba import prange
 
+from ._jit import njit_parallel
 from .modes import N_TRANSLATIONS
 
 #: default number of Chebyshev moments and of random vectors
@@ -166,6 +169,69 @@ def spectral_bounds(d, margin=MARGIN, tol=1e-6):
     return -1e-2 * margin * top, top * (1.0 + margin)
 
 
+#: rows per block of the Chebyshev kernel's sums (fixed: the same bits for any thread count)
+ROW_BLOCK = 4096
+
+
+@njit_parallel
+def _chebyshev(indptr, indices, data, a, b, v, n_moments, block):
+    """Moments <v_r|T_n(H)|v_r>, H = (D - b) / a, for the columns v_r of ``v`` (n, R), by the
+    recursion r_{k+1} = 2 H r_k - r_{k-1}, two moments per product; per-row-block sums added in
+    block order."""
+    n, nv = v.shape
+    nb = (n + block - 1) // block
+    mu = np.zeros((nv, n_moments))
+    part = np.zeros((nb, 2, nv))
+    r0 = v.copy()
+    r1 = np.empty_like(v)
+    r2 = np.empty_like(v)
+    for blk in prange(nb):  # r1 = H v, and the first two moments
+        for i in range(blk * block, min(n, (blk + 1) * block)):
+            for c in range(nv):
+                acc = -b * v[i, c]
+                for q in range(indptr[i], indptr[i + 1]):
+                    acc += data[q] * v[indices[q], c]
+                r1[i, c] = acc / a
+        for c in range(nv):
+            s0 = 0.0
+            s1 = 0.0
+            for i in range(blk * block, min(n, (blk + 1) * block)):
+                s0 += v[i, c] * v[i, c]
+                s1 += v[i, c] * r1[i, c]
+            part[blk, 0, c] = s0
+            part[blk, 1, c] = s1
+    for blk in range(nb):
+        for c in range(nv):
+            mu[c, 0] += part[blk, 0, c]
+            mu[c, 1] += part[blk, 1, c]
+    for k in range(1, n_moments // 2):
+        for blk in prange(nb):
+            for i in range(blk * block, min(n, (blk + 1) * block)):
+                for c in range(nv):
+                    acc = -b * r1[i, c]
+                    for q in range(indptr[i], indptr[i + 1]):
+                        acc += data[q] * r1[indices[q], c]
+                    r2[i, c] = 2.0 * acc / a - r0[i, c]
+            for c in range(nv):
+                s0 = 0.0
+                s1 = 0.0
+                for i in range(blk * block, min(n, (blk + 1) * block)):
+                    s0 += r1[i, c] * r1[i, c]
+                    s1 += r2[i, c] * r1[i, c]
+                part[blk, 0, c] = s0
+                part[blk, 1, c] = s1
+        for c in range(nv):
+            s0 = 0.0
+            s1 = 0.0
+            for blk in range(nb):
+                s0 += part[blk, 0, c]
+                s1 += part[blk, 1, c]
+            mu[c, 2 * k] = 2.0 * s0 - mu[c, 0]
+            mu[c, 2 * k + 1] = 2.0 * s1 - mu[c, 1]
+        r0, r1, r2 = r1, r2, r0
+    return mu
+
+
 def kpm_moments(d, n_moments=MOMENTS, n_vectors=VECTORS, seed=0, bounds=None):
     """Stochastic Chebyshev moments of a symmetric sparse matrix.
 
@@ -178,7 +244,7 @@ def kpm_moments(d, n_moments=MOMENTS, n_vectors=VECTORS, seed=0, bounds=None):
     n_vectors : int
         R random +-1 vectors, >= 2 (for the error bars).
     seed : int
-        Seed of the random vectors (same seed, same moments).
+        Seed of the random vectors (same seed, same moments, for any number of threads).
     bounds : (float, float), optional
         Spectral bounds (default :func:`spectral_bounds`).
 
@@ -200,33 +266,17 @@ def kpm_moments(d, n_moments=MOMENTS, n_vectors=VECTORS, seed=0, bounds=None):
     n = d.shape[0]
     lo, hi = spectral_bounds(d) if bounds is None else (float(bounds[0]), float(bounds[1]))
     a, b = 0.5 * (hi - lo), 0.5 * (hi + lo)
-    h = (d - b * _identity(d)) / a
-    h = h.tocsr()
+    csr = sp.csr_array(d)
+    csr.sort_indices()
     rng = np.random.default_rng(seed)
     v = rng.choice(np.array([-1.0, 1.0]), size=(n, int(n_vectors)))
-    mu = np.empty((int(n_vectors), int(n_moments)))
-    r0, r1 = v, h @ v
-    mu[:, 0] = np.einsum("ij,ij->j", v, v)
-    mu[:, 1] = np.einsum("ij,ij->j", v, r1)
-    for k in range(1, n_moments // 2):
-        mu[:, 2 * k] = 2.0 * np.einsum("ij,ij->j", r1, r1) - mu[:, 0]
-        r2 = 2.0 * (h @ r1) - r0
-        mu[:, 2 * k + 1] = 2.0 * np.einsum("ij,ij->j", r2, r1) - mu[:, 1]
-        r0, r1 = r1, r2
-        if k % 16 == 0 and not np.all(np.abs(mu[:, 2 * k + 1]) <= 1.5 * mu[:, 0]):
-            raise ValueError("the Chebyshev recursion grows: the matrix has an eigenvalue outside "
-                             f"the bounds [{lo:.4g}, {hi:.4g}] (an unstable packing has negative "
-                             "eigenvalues; KPM needs a stable one)")
-    if not np.all(np.abs(mu) <= 1.5 * mu[:, :1]):
+    mu = _chebyshev(csr.indptr.astype(np.int64), csr.indices.astype(np.int64),
+                    csr.data.astype(np.float64), a, b, v, int(n_moments), ROW_BLOCK)
+    if not (np.all(np.isfinite(mu)) and np.all(np.abs(mu) <= 1.5 * mu[:, :1])):
         raise ValueError("the Chebyshev recursion grows: the matrix has an eigenvalue outside "
-                         f"the bounds [{lo:.4g}, {hi:.4g}]")
+                         f"the bounds [{lo:.4g}, {hi:.4g}] (an unstable packing has negative "
+                         "eigenvalues; KPM needs a stable one)")
     return mu / n, (lo, hi)
-
-
-def _identity(d):
-    import scipy.sparse as sp
-
-    return sp.identity(d.shape[0], format="csr", dtype=d.dtype)
 
 
 #: the collapse uses a KPM spectrum only where its kernel width is at most this fraction of the
