@@ -17,15 +17,17 @@ recorded with its steps and wall time in ``Packing.convergence.stages``:
 3. **relax.** With the radii fixed, FIRE 2.0 (or the damped dynamics) until the force and torque
    residuals meet the tolerances.  If the pressure falls below ``p_switch`` of the target, the
    packing has unjammed: it is **recovered** by an affine re-inflation (one target overlap in
-   ln s, doubled while it keeps unjamming) and relaxed again, at most ``max_recoveries`` times.
+   ln s, doubled while it keeps unjamming, up to 16) and relaxed again, at most
+   ``max_recoveries`` times.
 4. **correct.** If p misses the target by more than the pressure tolerance, all radii are
-   rescaled by an affine factor and the packing relaxed again.  The step in ln s is Newton's,
-   ``(ln p_target - ln p) / (d ln p / d ln s)``, with the stiffness measured on the packing (the
-   secant through the last two relaxed states; before there are two, the affine Hertz estimate
-   ``1.5 <R_i + R_j> / <delta>``, which overestimates it and so undershoots), and it is kept
-   inside the bracket of the last relaxed scales above and below the target (bisection when
-   Newton leaves it).  A correction after which the packing unjams is recovered from as in
-   stage 3, and the record says so.
+   rescaled by an affine factor and the packing relaxed again.  The step in ln s is Newton's on
+   ``p^(2/3)`` (proportional to the mean overlap, so linear in ln s for an affine Hertz
+   compression), with the stiffness measured on the packing (the secant through the last two
+   relaxed states; before there are two, the affine Hertz estimate, which overestimates it and
+   so undershoots), deflating by at most half the overlap at a time, and kept inside the bracket
+   of the last relaxed scales above and below the target (bisection when Newton leaves it;
+   :meth:`Preparation._next_log_scale`).  A correction after which the packing unjams is
+   recovered from as in stage 3, and the record says so.
 5. **confirm.** One window of relaxation steps at the end: the packing is converged when every
    criterion of :class:`Tolerances` holds at its end and the force-bearing network did not change
    over it; otherwise back to stage 3.
@@ -75,7 +77,7 @@ PROTOCOL_VERSION = 2
 #: the selectable recipes: this module's, and fricjam 0.1's (:mod:`fricjam.protocol1`)
 RECIPES = ("fricjam-2", "fricjam-1")
 #: defaults of the Protocol fields that depend on the recipe
-_RECIPE_DEFAULTS = {"fricjam-2": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 200}}
+_RECIPE_DEFAULTS = {"fricjam-2": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600}}
 
 
 @dataclass(frozen=True)
@@ -172,7 +174,7 @@ class Protocol:
         The preparation recipe: this module's (default), or fricjam 0.1's
         (:mod:`fricjam.protocol1`, which ignores ``p_slow``, ``grow_max``, ``p_liquid``,
         ``phi_liquid`` and ``max_recoveries``).  ``c_dt``, ``c_fire`` and ``max_corrections``
-        default to the recipe's values (0.7, 1.0, 200 and 0.15, 0.5, 40).
+        default to the recipe's values (0.7, 1.0, 600 and 0.15, 0.5, 40).
     """
 
     phi0: float = 0.4
@@ -200,7 +202,7 @@ class Protocol:
     chunk: int = 500
     max_steps: int = 3_000_000
     max_corrections: int | None = None
-    max_recoveries: int = 100
+    max_recoveries: int = 300
     recipe: str = "fricjam-2"
 
     def __post_init__(self):
@@ -556,11 +558,13 @@ class Preparation:
         stiffness, accelerated while the target is not yet reached from below, kept inside the
         bracket of relaxed scales below and above the target.
 
-        * Jammed: Newton's step ``(ln p_target - ln p) / slope``, the slope d ln p / d ln s being
-          the secant through the last two relaxed jammed states, or before there are two the
-          affine Hertz estimate ``1.5 <R_i + R_j> / <delta>`` (an overestimate: its steps fall
-          short).  Going down, the slope is never below the affine one, so the packing is
-          approached from above and not unjammed by an overshoot.
+        * Jammed: Newton's step on ``y = p^(2/3)``, which is proportional to the mean overlap
+          and so linear in ln s under an affine Hertz compression (a step in ln p is not: from
+          100 p_target it would deflate three times too far), ``(y_target - y) / slope``, the
+          slope dy / d ln s being the secant through the last two relaxed jammed states, or
+          before there are two the affine estimate ``y <R_i + R_j> / <delta>`` (an overestimate:
+          its steps fall short).  Going down, the slope is never below the affine one, so the
+          packing is approached from above and not unjammed by an overshoot.
         * Unjammed (recovered from): an up-step of one target overlap delta_t.
         * An up-step that follows an up-step which fell short (it unjammed the packing, or the
           relaxation ate more than half of the pressure rise it aimed at) is at least twice as
@@ -581,33 +585,38 @@ class Preparation:
             r["lo"] = ls
             if r["hi"] is not None and r["hi"] <= ls:
                 r["hi"] = None
-        before = r["relaxed"][-1][1] if r["relaxed"] else None  # ln p of the last relaxed state
+        before = r["relaxed"][-1][1] if r["relaxed"] else None  # y of the last relaxed state
+        y_target = self.p_target ** (2.0 / 3.0)
         if jammed:
-            lp = math.log(e.pressure)
+            y = e.pressure ** (2.0 / 3.0)
             c = e.contacts()
             bearing = force_bearing(c["f_n"])
             delta = c["overlap"][bearing].mean()
             rsum = (e.radii[c["pairs"][bearing, 0]] + e.radii[c["pairs"][bearing, 1]]).mean()
-            slope = 1.5 * rsum / delta  # affine estimate of d ln p / d ln s (p ~ delta^(3/2))
+            slope = y * rsum / delta  # affine estimate of dy / d ln s (y ~ delta)
             if r["relaxed"]:
-                ls0, lp0 = r["relaxed"][-1]
+                ls0, y0 = r["relaxed"][-1]
                 if ls != ls0:
-                    secant = (lp - lp0) / (ls - ls0)
+                    secant = (y - y0) / (ls - ls0)
                     # down, never softer than affine: a step that falls short from above is
                     # safe, one that overshoots unjams the packing
                     if 0.02 * slope < secant < 2 * slope and (not above or secant > slope):
                         slope = secant
-            r["relaxed"] = [[ls, lp]]
-            step = (math.log(self.p_target) - lp) / slope
+            r["relaxed"] = [[ls, y]]
+            # down by at most half the overlap at a time: a packing deflated far in one step
+            # rearranges when relaxed and unjams
+            step = max(y_target - y, -0.5 * y) / slope
         else:
             r["relaxed"] = []  # the secant must not span an unjamming
             step = target_overlap(self.p_target)
         # the last up-step fell short: it unjammed the packing, or its relaxation ate more than
-        # half of the pressure rise it aimed at
+        # half of the pressure rise it aimed at; the next is twice as long, up to 16 target
+        # overlaps (a jump far past jamming has to be deflated back, and a frictional packing
+        # unloaded far slides and unjams again)
         short = r["up"] > 0 and (not jammed or (not above and r["aim"] is not None and before
-                                                 is not None and lp - before < 0.5 * r["aim"]))
+                                                 is not None and y - before < 0.5 * r["aim"]))
         if step > 0 and short:
-            step = max(step, 2.0 * r["up"])
+            step = max(step, min(2.0 * r["up"], 16 * target_overlap(self.p_target)))
         new, clipped = ls + step, None
         for side, beyond in (("hi", lambda b: new >= b), ("lo", lambda b: new <= b)):
             bound = r[side]
@@ -622,7 +631,7 @@ class Preparation:
                 new, clipped = 0.5 * (ls + bound), side
         r["clipped"] = clipped
         r["up"] = step if step > 0 and clipped is None else 0.0
-        r["aim"] = math.log(self.p_target) - lp if jammed else None
+        r["aim"] = y_target - y if jammed else None
         return new
 
     # -- the result -------------------------------------------------------------------------
