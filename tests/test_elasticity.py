@@ -64,6 +64,11 @@ def test_triangular_crystal_has_the_analytic_moduli():
     for g in (m.shear_1, m.shear_2, m.shear):
         assert g == pytest.approx(math.sqrt(3) / 4 * k - 0.75 * p, rel=1e-10)
     assert np.abs(m.displacements).max() < 1e-10 * k  # no non-affine motion
+    # the energy convention, (1/A) d^2 U / d eta^2 of the central-force lattice: the Born sums
+    # give K^U = 2 b and G^U = b with b = (1/8A) sum (k r^2 + f r), i.e. G^U = K^U / 2
+    assert m.energy_bulk == pytest.approx(math.sqrt(3) / 2 * k + p / 2, rel=1e-10)
+    assert m.energy_shear == pytest.approx(math.sqrt(3) / 4 * k + p / 4, rel=1e-10)
+    assert m.energy_shear - m.shear == pytest.approx(p, rel=1e-9)
     s = strain_experiment(pk, 1e-8, force=True)
     assert s.bulk == pytest.approx(m.bulk, rel=1e-5) and s.shear == pytest.approx(m.shear, rel=1e-5)
 
@@ -122,6 +127,22 @@ def test_full_response_is_exact_for_other_laws(tangential, lever_arm):
     assert exp.contacts_changed == 0 and exp.would_slide == 0
     full = elastic_moduli(pk, "full")
     np.testing.assert_allclose(exp.tensor, full.tensor, atol=1e-5 * np.abs(full.tensor).max())
+
+
+def test_energy_convention_tensor_is_a_hessian(frictionless_packing, frictional_packing):
+    """C^U of a frictionless packing is symmetric (a second derivative of the energy) while C
+    carries the pre-stress asymmetry; the bulk moduli agree and G^U - G is the pressure."""
+    for pk in (frictionless_packing, frictional_packing):
+        m = elastic_moduli(pk)
+        c, u = m.tensor, m.energy_tensor
+        if pk.mu == 0:
+            assert np.abs(u - u.T).max() < 1e-12 * np.abs(u).max()
+            assert np.abs(c - c.T).max() > 1e3 * np.abs(u - u.T).max()
+        s = -pk.stress
+        assert u[0, 1] - c[0, 1] == pytest.approx(s[0, 0], rel=1e-9)  # C^U_12 = C_12 + S_xx
+        assert u[1, 0] - c[1, 0] == pytest.approx(s[1, 1], rel=1e-9)
+        assert m.energy_bulk == pytest.approx(m.bulk, rel=1e-12)
+        assert m.energy_shear - m.shear == pytest.approx(pk.pressure, rel=1e-3)
 
 
 def test_tensor_symmetries_and_relaxation_lowers_moduli(frictional_packing, frictionless_packing):

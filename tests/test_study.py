@@ -53,7 +53,8 @@ def test_tiny_study_end_to_end(tiny, capsys):
     a, b = t[t["mu"] == "0"], t[t["mu"] == "0+"]
     assert list(a["packing"]) == list(b["packing"])
     np.testing.assert_allclose(b["delta_z"].values, a["delta_z"].values + 1)
-    ds = res.dos
+    ds = res.dos.sel(n=64)  # one system size: the n dimension has one entry
+    assert res.dos["dos"].shape[:3] == (1, 3, 2)
     assert ds["dos"].shape[:2] == (3, 2) and ds["idos"].shape == (3, 2, 400)
     widths = np.diff(ds["omega"].values)[0]
     np.testing.assert_allclose(ds["dos"].sum("omega").values * widths, 1.0, rtol=1e-12)

@@ -30,6 +30,17 @@ symmetric K) the relaxation ``C_affine - C`` is symmetric positive semidefinite,
 rises above its affine value.  At low pressure ``G`` of a small packing can be negative: fixed-cell packings can be
 unstable to shear of the cell (Dagois-Bohy et al., PRL 109, 095703, 2012).
 
+**Two conventions for the moduli.**  ``C`` above (:attr:`Moduli.tensor`, and ``bulk``,
+``shear``) is the stress-strain convention: the derivative of the Cauchy stress, which carries
+pre-stress terms of order p.  The energy convention (:attr:`Moduli.energy_tensor`,
+``energy_bulk``, ``energy_shear``) is the second derivative of the elastic energy per area with
+respect to the Lagrangian strain, ``C^U_ijkl = (1/A) d^2 U / d eta_ij d eta_kl`` (relaxed).  The
+two differ by the stress alone (Wallace, *Thermodynamics of Crystals*, 1972, eq. 2.38):
+``C_ijkl = C^U_ijkl + (1/2)(S_ik d_jl + S_jk d_il + S_il d_jk + S_jl d_ik - 2 S_ij d_kl)``, S the
+tension-positive stress; for a unit strain E the stress-strain response exceeds the energy one by
+``S E + E S - S tr E``.  Under a pressure p (S = -p I) the bulk moduli agree and ``G^U = G + p``;
+for the symmetric variants of a frictionless packing C^U is symmetric, a Hessian.
+
 The affine (Born) values are the same expressions with ``dq = 0``.  Matrix options
 (``variant``, ``friction``, ``mobilized``) are those of the dynamical matrix; for the exact
 incremental response use ``variant="full"``.  A network with floppy modes beyond the two
@@ -69,9 +80,13 @@ class Moduli:
     ----------
     tensor, affine_tensor : ndarray, shape (3, 3)
         Relaxed and affine elastic tensors C = -d sigma / d eps in Voigt form (xx, yy, xy;
-        engineering shear) [E_eff].
+        engineering shear) [E_eff]: the stress-strain convention.
+    energy_tensor : ndarray, shape (3, 3)
+        The relaxed tensor in the energy convention, C^U (module docstring).
     bulk, shear, shear_1, shear_2 : float
         K, G = (G_1 + G_2) / 2, G_1 (xy) and G_2 (xx - yy) of the relaxed tensor [E_eff].
+    energy_bulk, energy_shear : float
+        K and G of the energy-convention tensor (K^U = K under isotropic stress, G^U = G + p).
     affine_bulk, affine_shear : float
         The same from the affine tensor.
     pressure : float
@@ -99,6 +114,9 @@ class Moduli:
     stress_asymmetry: float
     displacements: np.ndarray = field(repr=False)
     meta: dict = field(default_factory=dict)
+    energy_tensor: np.ndarray = None
+    energy_bulk: float = float("nan")
+    energy_shear: float = float("nan")
 
     @property
     def bulk_scaled(self):
@@ -120,10 +138,33 @@ class Moduli:
             **self.meta, "pressure": self.pressure, "K": self.bulk, "G": self.shear,
             "G1": self.shear_1, "G2": self.shear_2, "K_affine": self.affine_bulk,
             "G_affine": self.affine_shear, "K/p^(1/3)": self.bulk_scaled,
-            "G/p^(1/3)": self.shear_scaled, "G/K": self.ratio, "residual": self.residual,
+            "G/p^(1/3)": self.shear_scaled, "G/K": self.ratio, "K_energy": self.energy_bulk,
+            "G_energy": self.energy_shear, "G/K_energy": self.energy_shear / self.energy_bulk,
+            "residual": self.residual,
             "stress_asymmetry": self.stress_asymmetry, "tensor": self.tensor.tolist(),
             "affine_tensor": self.affine_tensor.tolist(),
+            "energy_tensor": self.energy_tensor.tolist(),
         })
+
+
+def energy_convention(tensor, sigma):
+    """The energy-convention tensor C^U of a stress-strain tensor C (module docstring).
+
+    Parameters
+    ----------
+    tensor : ndarray, shape (3, 3)
+        C = -d sigma / d eps, Voigt (xx, yy, xy; engineering shear).
+    sigma : ndarray, shape (2, 2)
+        The stress, compression positive (as :attr:`fricjam.Packing.stress`).
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+    """
+    s = -np.asarray(sigma, dtype=float)  # tension positive
+    s = 0.5 * (s + s.T)
+    extra = np.stack([s @ e + e @ s - s * np.trace(e) for e in STRAINS])
+    return np.asarray(tensor, dtype=float) - _voigt(-extra)
 
 
 def moduli_from_tensor(c):
@@ -194,12 +235,15 @@ def elastic_moduli(packing, variant="leiden", friction="packing", mobilized="sti
     tensor, affine = _voigt(ds), _voigt(ds_aff)
     k, g, g1, g2 = moduli_from_tensor(tensor)
     k_aff, g_aff, _, _ = moduli_from_tensor(affine)
+    energy = energy_convention(tensor, sigma)
+    k_u, g_u, _, _ = moduli_from_tensor(energy)
     meta = {"n": packing.n, "mu": packing.mu, "pressure_target": packing.pressure_target,
             "seed": packing.seed, "variant": variant, "friction": friction, "mobilized": mobilized,
             "tangential": packing.law.tangential, "network": net.summary()}
     return Moduli(tensor=tensor, affine_tensor=affine, bulk=k, shear=g, shear_1=g1,
                   shear_2=g2, affine_bulk=k_aff, affine_shear=g_aff, pressure=packing.pressure,
-                  residual=residual, stress_asymmetry=asym, displacements=dq, meta=_jsonable(meta))
+                  residual=residual, stress_asymmetry=asym, displacements=dq, meta=_jsonable(meta),
+                  energy_tensor=energy, energy_bulk=k_u, energy_shear=g_u)
 
 
 def _voigt(ds):

@@ -10,12 +10,18 @@ fig3a        omega* against p per frictional mu
 fig3b        z - 3 against p per frictional mu
 fig3c        omega* against Delta z = z - 3
 fig3d, 3e    frictionless omega* against p and against z - 4
-fig4a        K / p^(1/3) and G / p^(1/3) against p
-fig4b        G / K against Delta z
+fig4a        K / p^(1/3) and G / p^(1/3) (stress-strain and energy G) against p
+fig4b        G / K against Delta z (both conventions)
+
+slopes       local slopes d ln y / d ln x of the windowed claims
+ratios       y / x^claimed against x (flat where a claim holds)
+finite_size  the windowed exponents against N (studies with several N)
 ===========  =====================================================================
 
-Dashed lines are the power laws of ``fits.json`` with their fitted exponents.  The style is the
-package's own (:data:`STYLE`), applied in a context so that a user's settings are untouched.
+Dashed lines are the power laws of ``fits.json`` with their fitted exponents, over the states
+each was fitted on.  With several system sizes the paper's figures show the largest.  The style
+is the package's own (:data:`STYLE`), applied in a context so that a user's settings are
+untouched.
 """
 
 from pathlib import Path
@@ -49,9 +55,26 @@ def _new():
     return fig, fig.add_subplot()
 
 
+class _View:
+    """The results of one system size (the largest: the paper's figures are single-N)."""
+
+    def __init__(self, res, n=None):
+        sizes = sorted(int(v) for v in res.dos["n"].values)
+        self.n = sizes[-1] if n is None else n
+        self.sizes = sizes
+        self.study, self.fits, self.root = res.study, res.fits, res.root
+        self.dos = res.dos.sel(n=self.n)
+        self.table = res.table[res.table["n"] == self.n]
+        om = res.omega_star
+        self.omega_star = om[om["n"] == self.n] if "n" in om else om
+        self.all = res
+
+
 def _power(ax, fit, x, **kw):
-    if not fit or "error" in fit:
+    if not fit or "error" in fit or fit.get("exponent") is None:
         return
+    if fit.get("states"):  # a claim: draw it over the states it was fitted on
+        x = [s["x"] for s in fit["states"]]
     x = np.geomspace(np.nanmin(x), np.nanmax(x), 50)
     ax.plot(x, fit.get("offset", 0.0) + fit["prefactor"] * x ** fit["exponent"], "--",
             color=kw.pop("color", "0.4"), lw=1, label=kw.pop("label", f"exponent {fit['exponent']:.2f}"))
@@ -84,11 +107,12 @@ def make_figures(results, out=None):
     res = results if isinstance(results, StudyResults) else load_results(results)
     out = Path(out) if out else res.root / "figures"
     out.mkdir(parents=True, exist_ok=True)
+    view = _View(res)  # the paper's figures are of the largest system size
     written = []
     with _style():
         for name, draw in FIGURES.items():
             fig, ax = _new()
-            draw(res, ax)
+            draw(view, ax)
             for ext in ("png", "pdf"):
                 path = out / f"{name}.{ext}"
                 with atomic_write(path) as tmp:
@@ -113,10 +137,11 @@ def fig1a(res, ax):
         x = m["pressure_target"].values ** (1 / 3)
         ax.errorbar(x, m["z"], yerr=e["z"].fillna(0), fmt="o-", label=f"mu={mu}")
         fit = res.fits["z"].get(mu, {})
-        if "error" not in fit and fit:
-            p = np.geomspace(m["pressure_target"].min(), m["pressure_target"].max(), 50)
-            ax.plot(p ** (1 / 3), fit["offset"] + fit["prefactor"] * p ** fit["exponent"], "--",
-                    color="0.5", lw=0.8)
+        if fit.get("z_J") is not None:  # z_J + A p^(1/3) on its window
+            p = np.geomspace(m["pressure_target"].min(),
+                             min(m["pressure_target"].max(), fit["window"]["p_max"] or np.inf), 50)
+            ax.plot(p ** (1 / 3), fit["z_J"] + fit["A"] * p ** fit["beta"], "--", color="0.5",
+                    lw=0.8)
     ax.set_xlabel(r"$p^{1/3}$")
     ax.set_ylabel("$z$ (rattlers removed)")
     _legend(ax)
@@ -251,12 +276,16 @@ def fig4a(res, ax):
     ok = res.table[res.table["status"] == "ok"].copy()
     ok["Ks"] = ok["K"] / ok["pressure"] ** (1 / 3)
     ok["Gs"] = ok["G"] / ok["pressure"] ** (1 / 3)
-    g = ok.groupby(["mu", "pressure_target"])[["Ks", "Gs"]].mean().reset_index()
+    ok["GUs"] = ok["G_energy"] / ok["pressure"] ** (1 / 3)
+    g = ok.groupby(["mu", "pressure_target"])[["Ks", "Gs", "GUs"]].mean().reset_index()
     for k, mu in enumerate(_mus(res)):
         m = g[g["mu"] == mu]
         c = _COLORS[k % len(_COLORS)]
         ax.semilogx(m["pressure_target"], m["Ks"], "o-", color=c, label=f"K, mu={mu}")
-        ax.semilogx(m["pressure_target"], m["Gs"], "s--", color=c, mfc="none", label="G")
+        ax.semilogx(m["pressure_target"], m["Gs"], "s--", color=c, mfc="none",
+                    label="G (stress-strain)" if k == 0 else "_G")
+        ax.semilogx(m["pressure_target"], m["GUs"], "^:", color=c, mfc="none",
+                    label="G (energy)" if k == 0 else "_GU")
     ax.set_xlabel("$p$")
     ax.set_ylabel(r"$K / p^{1/3}$, $G / p^{1/3}$")
     _legend(ax, ncol=2, fontsize=5)
@@ -264,10 +293,13 @@ def fig4a(res, ax):
 
 def fig4b(res, ax):
     ok = res.table[res.table["status"] == "ok"]
-    g = ok.groupby(["mu", "pressure_target"])[["G/K", "delta_z"]].mean().reset_index()
-    for mu in _mus(res):
+    g = ok.groupby(["mu", "pressure_target"])[["G/K", "G/K_energy", "delta_z"]].mean().reset_index()
+    for k, mu in enumerate(_mus(res)):
         m = g[g["mu"] == mu]
-        ax.plot(m["delta_z"], m["G/K"], "o", label=f"mu={mu}")
+        c = _COLORS[k % len(_COLORS)]
+        ax.plot(m["delta_z"], m["G/K"], "o", color=c, label=f"mu={mu}")
+        ax.plot(m["delta_z"], m["G/K_energy"], "^", color=c, mfc="none",
+                label="energy G" if k == 0 else "_e")
     fr = g[(g["mu"] != "0") & (g["G/K"] > 0)]
     if len(fr):
         _power(ax, res.fits.get("G/K_vs_delta_z"), fr["delta_z"].values)
@@ -278,6 +310,74 @@ def fig4b(res, ax):
     _legend(ax)
 
 
+#: the claims drawn in the slope, ratio and finite-size figures
+_MAIN_CLAIMS = ("omega_star_vs_delta_z", "G/K_vs_delta_z", "frictionless_omega_star_vs_z4")
+
+
+def slopes(res, ax):
+    """Local slopes d ln y / d ln x between neighbouring states of the windowed claims: flat at
+    the claimed exponent where the claim holds."""
+    for k, key in enumerate(_MAIN_CLAIMS):
+        fit = res.fits.get(key) or {}
+        pts = fit.get("local_slopes") or []
+        c = _COLORS[k % len(_COLORS)]
+        if pts:
+            ax.errorbar([q["x"] for q in pts], [q["slope"] for q in pts],
+                        yerr=[q["error"] for q in pts], fmt="o-", color=c, label=key)
+            ax.axhline(fit["expected"], color=c, lw=0.6, ls=":")
+    ax.set_xscale("log")
+    ax.set_xlabel(r"$\Delta z$ (mid-point of neighbouring states)")
+    ax.set_ylabel(r"local slope $d\ln y / d\ln x$")
+    _legend(ax)
+
+
+def ratios(res, ax):
+    """y / x^claimed against x (omega*/Delta z, (G/K)/Delta z, ...): flat where a claim holds."""
+    for k, key in enumerate(_MAIN_CLAIMS):
+        fit = res.fits.get(key) or {}
+        pts = fit.get("ratio") or []
+        if pts:
+            ax.errorbar([q["x"] for q in pts], [q["ratio"] for q in pts],
+                        yerr=[q["error"] for q in pts], fmt="o-", color=_COLORS[k % len(_COLORS)],
+                        label=f"{key} / x^{fit['expected']:g}")
+    z = res.fits.get("z") or {}
+    for k, (mu, fit) in enumerate(z.items()):
+        if fit.get("z_J") is None:
+            continue
+        t = res.table[(res.table["mu"] == mu) & res.table["converged"].astype(bool)]
+        m = t.groupby("pressure_target")["z"].mean()
+        p = m.index.values
+        ax.plot(p ** (1 / 3), (m.values - fit["z_J"]) / p ** (1 / 3), "s--", mfc="none", ms=3,
+                color=_COLORS[(k + 3) % len(_COLORS)], label=f"(z - z_J)/p^(1/3), mu={mu}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(r"$x$ ($\Delta z$, or $p^{1/3}$)")
+    ax.set_ylabel(r"$y / x^{\beta_{\rm claim}}$")
+    _legend(ax, fontsize=5)
+
+
+def finite_size(res, ax):
+    """The windowed exponents against the system size (one point per N)."""
+    by_n = res.fits.get("by_n") or {}
+    if not by_n:
+        ax.text(0.5, 0.5, "one system size in this study", ha="center", transform=ax.transAxes)
+        return
+    sizes = sorted(int(n) for n in by_n)
+    for k, key in enumerate(_MAIN_CLAIMS):
+        e = [by_n[str(n)][key] for n in sizes]
+        keep = [q.get("exponent") is not None for q in e]
+        c = _COLORS[k % len(_COLORS)]
+        ax.errorbar([n for n, ok in zip(sizes, keep) if ok], [q["exponent"] for q in e if q.get("exponent") is not None],
+                    yerr=[q["exponent_error"] for q in e if q.get("exponent") is not None],
+                    fmt="o-", color=c, label=key)
+        ax.axhline(e[0]["expected"], color=c, lw=0.6, ls=":")
+    ax.set_xscale("log")
+    ax.set_xlabel("$N$")
+    ax.set_ylabel("windowed exponent")
+    _legend(ax, fontsize=5)
+
+
 FIGURES = {"fig1a": fig1a, "fig1b": fig1b, "fig1c": fig1c, "fig1d": fig1d, "fig1e": fig1e,
            "fig2a": fig2a, "fig2b": fig2b, "fig3a": fig3a, "fig3b": fig3b, "fig3c": fig3c,
-           "fig3d": fig3d, "fig3e": fig3e, "fig4a": fig4a, "fig4b": fig4b}
+           "fig3d": fig3d, "fig3e": fig3e, "fig4a": fig4a, "fig4b": fig4b, "slopes": slopes,
+           "ratios": ratios, "finite_size": finite_size}

@@ -115,22 +115,28 @@ def fit_power_law(x, y, yerr=None):
                     offset=0.0, offset_error=0.0, covariance=cov, chi2=chi2, dof=dof, n=len(x))
 
 
-def fit_offset_power_law(x, y, yerr=None, offset=None):
-    """Fit ``y = y0 + A x^beta`` with y0, A and beta free (x > 0, A > 0), e.g. z = z_J + A p^beta.
+def fit_offset_power_law(x, y, yerr=None, offset=None, exponent=None):
+    """Fit ``y = y0 + A x^beta`` (x > 0, A > 0), e.g. z = z_J + A p^beta: y0, A and beta free, or
+    with ``exponent`` given, y0 and A free and beta fixed (linear least squares).
 
     Parameters
     ----------
     x, y : array_like, shape (n,)
-        n >= 4 points.
+        n >= 4 points (3 with a fixed exponent).
     yerr : array_like, optional
         Standard errors of y.
     offset : float, optional
         Initial guess of y0 (default: from a scan below min(y)).
+    exponent : float, optional
+        Fix beta.
 
     Returns
     -------
     PowerLaw
+        With a fixed exponent, ``exponent_error`` is 0 and ``covariance`` is that of (y0, A).
     """
+    if exponent is not None:
+        return _fixed_exponent(x, y, yerr, float(exponent))
     x, y, yerr = _arrays(x, y, yerr, "an offset power-law fit", 3)
     span = float(np.ptp(y)) or abs(float(y.mean())) or 1.0
     if offset is None:
@@ -176,3 +182,25 @@ def fit_offset_power_law(x, y, yerr=None, offset=None):
                     prefactor=float(params[1]), prefactor_error=float(err[1]),
                     offset=float(params[0]), offset_error=float(err[0]), covariance=cov,
                     chi2=float(resid @ resid), dof=len(x) - 3, n=len(x))
+
+
+def _fixed_exponent(x, y, yerr, beta):
+    """y = y0 + A x^beta with beta fixed: weighted linear least squares in (y0, A)."""
+    x, y, yerr = _arrays(x, y, yerr, "an offset power-law fit with a fixed exponent", 2)
+    sigma = np.ones_like(y) if yerr is None else yerr
+    u = x**beta
+    a = np.column_stack([np.ones_like(u), u]) / sigma[:, None]
+    coef, *_ = np.linalg.lstsq(a, y / sigma, rcond=None)
+    resid = (y - coef[0] - coef[1] * u) / sigma
+    chi2 = float(resid @ resid)
+    dof = len(x) - 2
+    cov = np.linalg.inv(a.T @ a)
+    if yerr is None:
+        cov = cov * chi2 / dof
+    if coef[1] <= 0:
+        raise ValueError(f"the fitted prefactor A = {coef[1]:.3g} is not positive: the data do not "
+                         f"follow y0 + A x^{beta:g} with A > 0")
+    return PowerLaw(exponent=beta, exponent_error=0.0, prefactor=float(coef[1]),
+                    prefactor_error=float(math.sqrt(cov[1, 1])), offset=float(coef[0]),
+                    offset_error=float(math.sqrt(cov[0, 0])), covariance=cov, chi2=chi2, dof=dof,
+                    n=len(x))

@@ -12,9 +12,9 @@
   family with its own absolute-scale convention (a free vertical offset is nearly degenerate with
   the shift, so it is not used); states that do not resolve their window are left out, with the
   reason, in ``fits.json``;
-* ``fits.json``: per mu, z = z_J + A p^beta and omega* = A p^beta; across states omega* vs Delta z
-  and G/K vs Delta z (frictional, mu = 0+ included, with Delta z = z - 3) and the frictionless
-  omega* vs p and vs z - 4; K / p^(1/3).
+* ``fits.json``: the seed paper's claims fitted where it makes them (:mod:`fricjam.claims`:
+  windows, exponents, chi^2/dof, verdicts, the states left out, the full-range fits, local slopes
+  and ratios; per system size too when the study has several), and omega* = A p^beta per mu.
 
 :func:`load_results` reads them back as a :class:`StudyResults`.
 """
@@ -29,9 +29,9 @@ import numpy as np
 BIN_WIDTH = 0.05
 IDOS_GRID = np.geomspace(1e-3, 20.0, 400)
 OVERLAPS = np.geomspace(1.5, 8.0, 10)
-_OMEGA_COLUMNS = ["mu", "pressure_target", "family", "omega_star", "error", "fit_error", "bootstrap",
-                  "systematic", "offset", "reference", "crossover", "half_plateau", "z", "delta_z",
-                  "n_packings"]
+_OMEGA_COLUMNS = ["n", "mu", "pressure_target", "family", "omega_star", "error", "fit_error", "bootstrap",
+                  "systematic", "systematic_estimated", "offset", "reference", "crossover",
+                  "half_plateau", "z", "delta_z", "n_packings"]
 
 
 @dataclass
@@ -46,12 +46,14 @@ class StudyResults:
     root: Path
 
 
-def _states(study, table):
-    """(mu label, p target) of the states, in study order, with their ok task ids."""
+def _states(study, table, n):
+    """(mu label, p target) of the states of system size n, in study order, with their ok task
+    ids."""
     out = []
     for mu in study["mu"]:
         for p in study["pressure"]:
-            rows = table[(table["mu"] == mu) & (table["pressure_target"] == p) & (table["status"] == "ok")]
+            rows = table[(table["n"] == n) & (table["mu"] == mu) & (table["pressure_target"] == p)
+                         & (table["status"] == "ok")]
             out.append((mu, p, list(rows["task"])))
     return out
 
@@ -61,9 +63,7 @@ def collect(root):
     import pandas as pd
     import xarray as xr
 
-    from .dos import density_of_states
-    from .io import atomic_write, load_modes
-    from .collapse import Spectrum, UnresolvedStateError, omega_star, window_scan
+    from .io import atomic_write
 
     root = Path(root)
     spec = root / "study.json"
@@ -76,88 +76,48 @@ def collect(root):
     if not rows:
         raise ValueError(f"{str(root)!r} has no completed tasks: run the study first")
     table = pd.DataFrame(rows)
-    for col in ("z", "z_all", "K", "G", "delta_z"):
+    for col in ("z", "z_all", "K", "G", "delta_z", "K_energy", "G_energy"):
         if col not in table:
             table[col] = np.nan
     order = {m: k for k, m in enumerate(study["mu"])}
-    table = table.sort_values(["mu", "pressure_target", "realization"],
+    table = table.sort_values(["n", "mu", "pressure_target", "realization"],
                               key=lambda c: c.map(order) if c.name == "mu" else c).reset_index(drop=True)
     table["G/K"] = table["G"] / table["K"]
-
-    states = _states(study, table)
-    mus, ps = study["mu"], study["pressure"]
-    spectra, keys = [], []
-    dos_dims = (len(mus), len(ps))
-    top = 0.0
-    pooled, early = {}, []
-    for mu, p, tasks in states:
-        if not tasks:
-            continue
-        modes = [m for t in tasks for m in load_modes(root / "tasks" / t / "modes.h5")]
-        d = density_of_states(modes)
-        pooled[mu, p] = d
-        top = max(top, float(d.range_top))
-        try:
-            spectra.append(Spectrum.from_dos(d, f"mu={mu}, p={p:g}"))
-            keys.append((mu, p))
-        except UnresolvedStateError as e:
-            early.append({"mu": mu, "pressure_target": p, "reason": str(e)})
+    table["G/K_energy"] = table["G_energy"] / table["K_energy"]
+    sizes = sorted(int(v) for v in table["n"].unique())
+    per_n = [_collect_size(root, study, table, n) for n in sizes]
+    top = max(max(t for t, _, _ in per_n), BIN_WIDTH)
     edges = BIN_WIDTH * np.arange(int(math.ceil(top / BIN_WIDTH)) + 2)
-    dos = np.full(dos_dims + (len(edges) - 1,), np.nan)
-    idos = np.full(dos_dims + (len(IDOS_GRID),), np.nan)
-    n_pk = np.zeros(dos_dims, dtype=int)
-    for (mu, p), d in pooled.items():
-        i, j = mus.index(mu), ps.index(p)
-        dos[i, j] = d.histogram(bins=edges)[1]
-        idos[i, j] = d.integrated(IDOS_GRID)
-        n_pk[i, j] = d.n_packings
-    # omega*: one collapse per family (frictionless mu = 0 with 2 dof per grain; all frictional
-    # states, mu = 0+ included), dropping the states that do not resolve their window
-    w_star = np.full(dos_dims, np.nan)
-    w_err = np.full(dos_dims, np.nan)
-    scan = np.full(dos_dims + (len(OVERLAPS),), np.nan)
-    left_out, om_rows = list(early), []
-    families = [[k for k, key in enumerate(keys) if key[0] == "0"],
-                [k for k, key in enumerate(keys) if key[0] != "0"]]
-    for family in families:
-        live = list(family)
-        res = None
-        while len(live) >= 2:
-            try:
-                res = omega_star([spectra[k] for k in live])
-                break
-            except UnresolvedStateError as e:
-                k = next(k for k in live if spectra[k].label == e.label)
-                left_out.append({"mu": keys[k][0], "pressure_target": keys[k][1], "reason": str(e)})
-                live.remove(k)
-        if res is None:
-            left_out.extend({"mu": keys[k][0], "pressure_target": keys[k][1],
-                             "reason": "fewer than two resolved states to collapse"} for k in live)
-            continue
-        _, sc = window_scan([spectra[k] for k in live], OVERLAPS, reference=res.reference)
-        for pos, k in enumerate(live):
-            mu, p = keys[k]
+    mus, ps = study["mu"], study["pressure"]
+    dims = (len(sizes), len(mus), len(ps))
+    arrays = {"dos": np.full(dims + (len(edges) - 1,), np.nan),
+              "idos": np.full(dims + (len(IDOS_GRID),), np.nan),
+              "n_packings": np.zeros(dims, dtype=int), "omega_star": np.full(dims, np.nan),
+              "omega_star_error": np.full(dims, np.nan),
+              "omega_star_scan": np.full(dims + (len(OVERLAPS),), np.nan)}
+    left_out, om_rows = [], []
+    for a, (n, (_, pooled, result)) in enumerate(zip(sizes, per_n)):
+        for (mu, p), d in pooled.items():
             i, j = mus.index(mu), ps.index(p)
-            w_star[i, j], w_err[i, j] = res.omega_star[pos], res.error[pos]
-            scan[i, j] = sc[pos]
-            sub = table[(table["mu"] == mu) & (table["pressure_target"] == p) & (table["status"] == "ok")]
-            om_rows.append({"mu": mu, "pressure_target": p, "family": "frictionless" if mu == "0"
-                            else "frictional", "omega_star": res.omega_star[pos],
-                            "error": res.error[pos], "fit_error": res.fit_error[pos],
-                            "bootstrap": res.bootstrap[pos],
-                            "systematic": res.systematic[pos], "offset": res.offset[pos],
-                            "reference": pos == res.reference, "crossover": res.alternatives["crossover"][pos],
-                            "half_plateau": res.alternatives["half_plateau"][pos],
-                            "z": sub["z"].mean(), "delta_z": sub["delta_z"].mean(),
-                            "n_packings": len(sub)})
+            arrays["dos"][a, i, j] = d.histogram(bins=edges)[1]
+            arrays["idos"][a, i, j] = d.integrated(IDOS_GRID)
+            arrays["n_packings"][a, i, j] = d.n_packings
+        rows_n, left_n, values = result
+        om_rows += rows_n
+        left_out += left_n
+        for (mu, p), (w, e, sc) in values.items():
+            i, j = mus.index(mu), ps.index(p)
+            arrays["omega_star"][a, i, j], arrays["omega_star_error"][a, i, j] = w, e
+            arrays["omega_star_scan"][a, i, j] = sc
     omega_table = pd.DataFrame(om_rows, columns=list(om_rows[0]) if om_rows else _OMEGA_COLUMNS)
-    coords = {"mu": list(mus), "pressure": list(ps)}
+    axes = ("n", "mu", "pressure")
     ds = xr.Dataset(
-        {"dos": (("mu", "pressure", "omega"), dos), "idos": (("mu", "pressure", "omega_grid"), idos),
-         "n_packings": (("mu", "pressure"), n_pk), "omega_star": (("mu", "pressure"), w_star),
-         "omega_star_error": (("mu", "pressure"), w_err),
-         "omega_star_scan": (("mu", "pressure", "overlap"), scan)},
-        coords={**coords, "omega": 0.5 * (edges[1:] + edges[:-1]), "omega_grid": IDOS_GRID,
+        {"dos": (axes + ("omega",), arrays["dos"]), "idos": (axes + ("omega_grid",), arrays["idos"]),
+         "n_packings": (axes, arrays["n_packings"]), "omega_star": (axes, arrays["omega_star"]),
+         "omega_star_error": (axes, arrays["omega_star_error"]),
+         "omega_star_scan": (axes + ("overlap",), arrays["omega_star_scan"])},
+        coords={"n": sizes, "mu": list(mus), "pressure": list(ps),
+                "omega": 0.5 * (edges[1:] + edges[:-1]), "omega_grid": IDOS_GRID,
                 "overlap": OVERLAPS},
         attrs={"study": json.dumps(study), "frequency_units": "omega / p^(1/6), t0 = <D> sqrt(rho/E_eff)",
                "normalization": "3N'-2 modes per packing (2N'-2 at mu = 0)",
@@ -176,6 +136,70 @@ def collect(root):
     return load_results(root)
 
 
+def _collect_size(root, study, table, n):
+    """The pooled DOS and the omega* collapses of the states of system size n.
+
+    Returns ``(top, pooled, (omega rows, left out, {(mu, p): (omega*, error, scan)}))``.
+    """
+    from .collapse import Spectrum, UnresolvedStateError, omega_star, window_scan
+    from .dos import density_of_states
+    from .io import load_modes
+
+    spectra, keys, pooled, early, top = [], [], {}, [], 0.0
+    for mu, p, tasks in _states(study, table, n):
+        if not tasks:
+            continue
+        modes = [m for t in tasks for m in load_modes(root / "tasks" / t / "modes.h5")]
+        d = density_of_states(modes)
+        pooled[mu, p] = d
+        top = max(top, float(d.range_top))
+        try:
+            spectra.append(Spectrum.from_dos(d, f"N={n}, mu={mu}, p={p:g}"))
+            keys.append((mu, p))
+        except UnresolvedStateError as e:
+            early.append({"n": n, "mu": mu, "pressure_target": p, "reason": str(e)})
+    # omega*: one collapse per family (frictionless mu = 0 with 2 dof per grain; all frictional
+    # states, mu = 0+ included), dropping the states that do not resolve their window
+    left_out, om_rows, values = list(early), [], {}
+    families = [[k for k, key in enumerate(keys) if key[0] == "0"],
+                [k for k, key in enumerate(keys) if key[0] != "0"]]
+    for family in families:
+        live = list(family)
+        res = None
+        while len(live) >= 2:
+            try:
+                res = omega_star([spectra[k] for k in live])
+                break
+            except UnresolvedStateError as e:
+                k = next(k for k in live if spectra[k].label == e.label)
+                left_out.append({"n": n, "mu": keys[k][0], "pressure_target": keys[k][1],
+                                 "reason": str(e)})
+                live.remove(k)
+        if res is None:
+            left_out.extend({"n": n, "mu": keys[k][0], "pressure_target": keys[k][1],
+                             "reason": "fewer than two resolved states to collapse"} for k in live)
+            continue
+        _, sc = window_scan([spectra[k] for k in live], OVERLAPS, reference=res.reference)
+        for pos, k in enumerate(live):
+            mu, p = keys[k]
+            values[mu, p] = (res.omega_star[pos], res.error[pos], sc[pos])
+            sub = table[(table["n"] == n) & (table["mu"] == mu) & (table["pressure_target"] == p)
+                        & (table["status"] == "ok")]
+            om_rows.append({"n": n, "mu": mu, "pressure_target": p,
+                            "family": "frictionless" if mu == "0" else "frictional",
+                            "omega_star": res.omega_star[pos],
+                            "error": res.error[pos], "fit_error": res.fit_error[pos],
+                            "bootstrap": res.bootstrap[pos],
+                            "systematic": res.systematic[pos],
+                            "systematic_estimated": bool(np.isfinite(res.systematic[pos])),
+                            "offset": res.offset[pos],
+                            "reference": pos == res.reference, "crossover": res.alternatives["crossover"][pos],
+                            "half_plateau": res.alternatives["half_plateau"][pos],
+                            "z": sub["z"].mean(), "delta_z": sub["delta_z"].mean(),
+                            "n_packings": len(sub)})
+    return top, pooled, (om_rows, left_out, values)
+
+
 def _fit(fn, *args):
     try:
         return fn(*args).summary()
@@ -184,32 +208,19 @@ def _fit(fn, *args):
 
 
 def _fits(table, omega_table, study):
-    from .fits import fit_offset_power_law, fit_power_law
+    """The claims of :mod:`fricjam.claims` with their default windows, and omega* vs p per mu
+    (drawn in Fig. 3a)."""
+    from .claims import fit_claims
+    from .fits import fit_power_law
 
-    ok = table[table["status"] == "ok"]
-    out = {"z": {}, "omega_star_vs_p": {}}
+    out = fit_claims(table, omega_table)
+    out["omega_star_vs_p"] = {}
+    largest = int(table["n"].max())
     for mu in study["mu"]:
-        sub = ok[ok["mu"] == mu].groupby("pressure_target")["z"]
-        mean, err = sub.mean(), sub.sem()
-        err = err.fillna(0.0).clip(lower=1e-3)  # one realization: a floor of 1e-3 in z
-        out["z"][mu] = _fit(fit_offset_power_law, mean.index.values, mean.values, err.values)
         if len(omega_table):
-            w = omega_table[omega_table["mu"] == mu]
+            w = omega_table[(omega_table["mu"] == mu) & (omega_table["n"] == largest)]
             out["omega_star_vs_p"][mu] = _fit(fit_power_law, w["pressure_target"].values,
                                               w["omega_star"].values, _errors(w))
-    if len(omega_table):
-        fr = omega_table[omega_table["mu"] != "0"]
-        out["omega_star_vs_delta_z"] = _fit(fit_power_law, fr["delta_z"].values,
-                                            fr["omega_star"].values, _errors(fr))
-        f0 = omega_table[omega_table["mu"] == "0"]
-        out["frictionless_omega_star_vs_p"] = out["omega_star_vs_p"].get("0", {"error": "no mu = 0"})
-        out["frictionless_omega_star_vs_z4"] = _fit(fit_power_law, f0["delta_z"].values,
-                                                    f0["omega_star"].values, _errors(f0))
-    g = ok.groupby(["mu", "pressure_target"])[["G/K", "delta_z", "K", "pressure"]].mean().reset_index()
-    fr = g[(g["mu"] != "0") & (g["G/K"] > 0)]
-    out["G/K_vs_delta_z"] = _fit(fit_power_law, fr["delta_z"].values, fr["G/K"].values)
-    kp = ok["K"] / ok["pressure"] ** (1 / 3)
-    out["K/p^(1/3)"] = {"mean": float(kp.mean()), "std": float(kp.std()), "n": int(kp.count())}
     return out
 
 

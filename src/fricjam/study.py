@@ -53,13 +53,17 @@ TASK_SCHEMA = 1
 
 @dataclass(frozen=True)
 class Study:
-    """A validated study (see the module docstring)."""
+    """A validated study (see the module docstring).
+
+    ``n`` is one system size or a tuple of them; ``realizations`` a count, or a table per system
+    size (str(N) -> count, or str(N) -> {str(p) -> count}).
+    """
 
     name: str
-    n: int
+    n: object
     mu: tuple
     pressure: tuple
-    realizations: int
+    realizations: object
     seed: int = 0
     law: dict = field(default_factory=dict)
     protocol: dict = field(default_factory=dict)
@@ -69,10 +73,24 @@ class Study:
     def to_dict(self):
         return asdict(self)
 
+    @property
+    def sizes(self):
+        """The system sizes, ascending."""
+        return tuple(sorted(self.n)) if isinstance(self.n, (tuple, list)) else (self.n,)
+
+    def count(self, n, p):
+        """Realizations of the state (N, p)."""
+        r = self.realizations
+        if isinstance(r, dict):
+            r = r[str(n)]
+            if isinstance(r, dict):
+                r = next(v for k, v in r.items() if float(k) == p)
+        return int(r)
+
     def tasks(self):
-        """All tasks, in (mu, p, realization) order."""
-        return [Task(self, mu, p, r) for mu in self.mu for p in self.pressure
-                for r in range(self.realizations)]
+        """All tasks, in (N, mu, p, realization) order."""
+        return [Task(self, mu, p, r, n) for n in self.sizes for mu in self.mu
+                for p in self.pressure for r in range(self.count(n, p))]
 
 
 def mu_value(label):
@@ -134,10 +152,14 @@ def validate_study(raw):
         if key not in raw:
             raise ValueError(f"the study needs '{key}'")
     n, reals, seed = raw["n"], raw["realizations"], raw.get("seed", 0)
-    for key, v in (("n", n), ("realizations", reals), ("seed", seed)):
+    sizes = n if isinstance(n, list) else [n]
+    if not sizes:
+        raise ValueError("n must be a positive integer or a non-empty list of them")
+    for key, v in [("n", v) for v in sizes] + [("seed", seed)]:
         if isinstance(v, bool) or not isinstance(v, int) or v < (0 if key == "seed" else 1):
             raise ValueError(f"{key} must be a {'non-negative' if key == 'seed' else 'positive'} "
                              f"integer, got {v!r}")
+    n = sizes[0] if len(sizes) == 1 else tuple(sorted(set(sizes)))
     mus = raw["mu"] if isinstance(raw["mu"], list) else [raw["mu"]]
     if not mus:
         raise ValueError("mu must be a non-empty list")
@@ -170,11 +192,51 @@ def validate_study(raw):
     protocol = Protocol(**raw.get("protocol", {}))
     tolerances = Tolerances(**raw.get("tolerances", {}))
     law = ContactLaw(mu=0.5, **raw.get("law", {}))  # validates the fields
-    _, pressures = validate(n, 0.5, ps, seed, protocol, tolerances, law)
+    for size in sizes:
+        _, pressures = validate(size, 0.5, ps, seed, protocol, tolerances, law)
+    pressures = tuple(sorted(set(pressures)))
+    reals = _check_realizations(reals, sizes, pressures)
     return Study(name=str(raw.get("name", "custom")), n=n, mu=mus,
-                 pressure=tuple(sorted(set(pressures))), realizations=reals, seed=seed,
+                 pressure=pressures, realizations=reals, seed=seed,
                  law=dict(raw.get("law", {})), protocol=dict(raw.get("protocol", {})),
                  tolerances=dict(raw.get("tolerances", {})), analysis=analysis)
+
+
+def _check_realizations(reals, sizes, pressures):
+    """Realizations as a count or a per-N (per-p) table covering every state; ValueError else."""
+    def count(v, where):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ValueError(f"realizations{where} must be a positive integer, got {v!r}")
+        return v
+
+    if not isinstance(reals, dict):
+        return count(reals, "")
+    table = {}
+    for size in sizes:
+        if str(size) not in reals:
+            raise ValueError(f"realizations has no entry for n = {size} (keys {sorted(reals)})")
+        v = reals[str(size)]
+        if isinstance(v, dict):
+            row = {}
+            for p in pressures:
+                key = next((k for k in v if _float(k) == p), None)
+                if key is None:
+                    raise ValueError(f"realizations[{size}] has no entry for p = {p:g}")
+                row[key] = count(v[key], f"[{size}][{key}]")
+            table[str(size)] = row
+        else:
+            table[str(size)] = count(v, f"[{size}]")
+    extra = set(reals) - {str(s) for s in sizes}
+    if extra:
+        raise ValueError(f"realizations has entries {sorted(extra)} for sizes not in n")
+    return table
+
+
+def _float(text):
+    try:
+        return float(text)
+    except ValueError:
+        return None
 
 
 def _digest(obj):
@@ -189,6 +251,11 @@ class Task:
     mu: str
     pressure: float
     realization: int
+    n: int = None  # the system size (the study's, if it has one)
+
+    def __post_init__(self):
+        if self.n is None:
+            object.__setattr__(self, "n", self.study.sizes[0])
 
     @property
     def seed(self):
@@ -204,7 +271,7 @@ class Task:
 
         s = self.study
         law = asdict(ContactLaw(mu=mu_value(self.mu), **s.law))
-        return {"schema": TASK_SCHEMA, "protocol_version": PROTOCOL_VERSION, "n": s.n,
+        return {"schema": TASK_SCHEMA, "protocol_version": PROTOCOL_VERSION, "n": self.n,
                 "pressure": float(self.pressure), "seed": self.seed,
                 "law": {k: float(v) if isinstance(v, (int, float)) else v for k, v in law.items()},
                 "protocol": asdict(Protocol(**s.protocol)),
@@ -262,7 +329,7 @@ def _shared_packing(task, root):
         os.close(fd)
         try:
             s = task.study
-            pk = prepare(s.n, None, task.pressure, task.seed,
+            pk = prepare(task.n, None, task.pressure, task.seed,
                          law=ContactLaw(mu=mu_value(task.mu), **s.law),
                          protocol=Protocol(**s.protocol), tolerances=Tolerances(**s.tolerances))
             pk.save(path)
@@ -306,7 +373,8 @@ def _run_task(task, root, out):
         try:
             m = elastic_moduli(pk, a["variant"], friction_mode(task.mu), a["mobilized"])
             row.update({"K": m.bulk, "G": m.shear, "G1": m.shear_1, "G2": m.shear_2,
-                        "K_affine": m.affine_bulk, "G_affine": m.affine_shear})
+                        "K_affine": m.affine_bulk, "G_affine": m.affine_shear,
+                        "K_energy": m.energy_bulk, "G_energy": m.energy_shear})
         except FloppyNetworkError as e:
             row.update({"status": "floppy", "error": str(e)})
     row["runtime_packing"] = t_pack
@@ -393,8 +461,8 @@ def status(root):
     study = validate_study(json.loads(spec.read_text()))
     rows, failures = {}, []
     for t in study.tasks():
-        key = (t.mu, t.pressure)
-        entry = rows.setdefault(key, {"mu": t.mu, "pressure": t.pressure, "done": 0, "pending": 0,
+        key = (t.n, t.mu, t.pressure)
+        entry = rows.setdefault(key, {"n": t.n, "mu": t.mu, "pressure": t.pressure, "done": 0, "pending": 0,
                                       "failed": 0})
         s = read_summary(root, t)
         if s is None:
