@@ -153,6 +153,7 @@ def test_dask_local_cluster_gives_identical_tables(tiny, tmp_path):
     ({"mu": [0, "lots"]}, "mu entries must be numbers"),
     ({"protocol": {"phi_0": 0.3}}, "unknown \\[protocol\\] key"),
     ({"analysis": {"variant": "nope"}}, "variant must be one of"),
+    ({"analysis": {"method": "slice"}}, "method must be one of \\['auto', 'dense', 'kpm'\\]"),
     ({"realizations": 0}, "realizations must be a positive integer"),
 ])
 def test_bad_study_files_are_rejected_before_work(tmp_path, capsys, change, needle):
@@ -207,3 +208,44 @@ def test_a_changed_protocol_reruns_every_task(tmp_path, monkeypatch):
     for t in study.tasks():
         run_task(t, tmp_path)
     assert len(list((tmp_path / "packings").glob("*.h5"))) == 4  # ... on packings made anew
+
+
+def test_fit_command(tiny, capsys):
+    """``fricjam fit`` prints every claim with its window and verdict; an empty window is a clear
+    error (exit 2) that names the window."""
+    from fricjam.claims import CLAIMS
+
+    assert cli.main(["study", "collect", str(tiny)]) == 0
+    capsys.readouterr()
+    assert cli.main(["fit", str(tiny), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for c in CLAIMS:
+        assert {"exponent", "verdict", "window", "left_out", "expected"} <= set(out[c.key]), c.key
+    assert set(out["z"]) == {"0", "0+", "1"} and out["n_system"] == 64
+    assert all(f["beta_fixed"] for f in out["z"].values())
+    assert cli.main(["fit", str(tiny)]) == 0
+    assert "verdict" in capsys.readouterr().out
+    assert cli.main(["fit", str(tiny), "--p-max", "1e-9"]) == 2
+    assert "p_max=1e-09" in capsys.readouterr().err
+
+
+def test_study_run_exits_5_when_a_task_fails(tmp_path, capsys):
+    """A task that raises (here: its packing path is a directory) makes ``study run`` exit 5 and
+    say where to look, after the other tasks have run."""
+    small = {**TINY, "mu": [1], "pressure": [1e-2, 1e-3], "realizations": 1}
+    config = tmp_path / "small.toml"
+    config.write_text(_toml(small))
+    root = tmp_path / "run"
+    from fricjam.study import prepare_root
+
+    study = load_study(small)
+    prepare_root(study, root)
+    bad = study.tasks()[0]
+    (root / "packings" / f"{bad.packing_id}.h5").mkdir(parents=True)
+    code = cli.main(["study", "run", str(config), "--out", str(root), "--quiet", "--no-report",
+                     "--workers", "1"])
+    assert code == 5
+    assert "1 of 2 tasks failed" in capsys.readouterr().err
+    s = status(root)
+    assert [f["status"] for f in s["failures"]] == ["error"]
+    assert sum(r["done"] for r in s["states"]) == 1

@@ -160,7 +160,8 @@ def state_table(table, omega_table, seed=0):
         if len(bad):
             st["failed"] = {s: int(c) for s, c in bad["status"].value_counts().items()}
         conv = rows[rows["converged"].astype(bool)] if "converged" in rows else rows
-        st["delta_z"], _ = _boot_mean(conv["delta_z"], rng) if len(conv) else (math.nan, math.nan)
+        st["delta_z"], st["delta_z_err"] = _boot_mean(conv["delta_z"], rng) if len(conv) \
+            else (math.nan, math.nan)
         st["z"], st["z_err"] = _boot_mean(conv["z"], rng) if len(conv) else (math.nan, math.nan)
         for q, col in (("G/K", "G/K"), ("G/K_energy", "G/K_energy"), ("K/p^(1/3)", None)):
             vals = ok["K"] / ok["pressure"] ** (1 / 3) if col is None else ok.get(col)
@@ -220,7 +221,8 @@ def evaluate(claim, states, window=None, n=None):
         if why is not None:
             left_out.append({**label, "reason": why})
             continue
-        usable.append((s, x, y, e))
+        ex = s.get(claim.x + "_err", 0.0)
+        usable.append((s, x, y, e, ex if math.isfinite(ex) else 0.0))
     inside = [u for u in usable if window.contains(u[0]["delta_z"], u[0]["pressure"])]
     left_out += [{"n": u[0]["n"], "mu": u[0]["mu"], "pressure": u[0]["pressure"],
                   "reason": f"outside the window ({window.describe()})"}
@@ -229,22 +231,29 @@ def evaluate(claim, states, window=None, n=None):
            "family": claim.family, "expected": claim.expected, "window": window.to_dict(),
            "window_text": window.describe(), "n_system": n, "left_out": left_out,
            "states": [{"n": u[0]["n"], "mu": u[0]["mu"], "pressure": u[0]["pressure"], "x": u[1],
-                       "y": u[2], "error": u[3]} for u in inside]}
+                       "y": u[2], "error": u[3], "x_error": u[4]} for u in inside]}
     res.update(_power_summary(inside, claim.expected))
     res["full_range"] = _power_summary(usable, claim.expected)
     res["local_slopes"] = local_slopes([u[1] for u in inside], [u[2] for u in inside],
-                                       [u[3] for u in inside])
+                                       [u[3] for u in inside], [u[4] for u in inside])
     res["ratio"] = [{"x": u[1], "ratio": u[2] / u[1] ** claim.expected,
                      "error": u[3] / u[1] ** claim.expected} for u in inside]
     return res
 
 
 def _power_summary(points, expected):
+    """The weighted power-law fit of (state, x, y, y error, x error) points.  The errors of x
+    (Delta z is a mean over realizations too) enter by the effective-variance method: the
+    relative error of y is widened by beta * (x error / x), beta from a first fit."""
     out = {"exponent": None, "exponent_error": None, "prefactor": None, "prefactor_error": None,
            "chi2": None, "dof": None, "n": len(points)}
     if len(points) >= 2:
         try:
-            fit = _fit_power([p[1] for p in points], [p[2] for p in points], [p[3] for p in points])
+            x, y = [p[1] for p in points], [p[2] for p in points]
+            fit = _fit_power(x, y, [p[3] for p in points])
+            for _ in range(2):
+                eff = [q[2] * math.hypot(q[3] / q[2], fit.exponent * q[4] / q[1]) for q in points]
+                fit = _fit_power(x, y, eff)
             out.update(exponent=fit.exponent, exponent_error=fit.exponent_error,
                        prefactor=fit.prefactor, prefactor_error=fit.prefactor_error,
                        chi2=fit.chi2, dof=fit.dof)
@@ -264,15 +273,18 @@ def verdict(fit, expected):
     return "consistent" if abs(fit["exponent"] - expected) <= 2 * err else "inconsistent"
 
 
-def local_slopes(x, y, e):
-    """d ln y / d ln x between neighbouring states (sorted by x), with errors."""
+def local_slopes(x, y, e, ex=None):
+    """d ln y / d ln x between neighbouring states (sorted by x), with errors (of y, and of x
+    times the slope when ``ex`` is given)."""
+    ex = [0.0] * len(x) if ex is None else ex
     out = []
     for k in range(len(x) - 1):
         dl = math.log(x[k + 1]) - math.log(x[k])
         if dl == 0:
             continue
         slope = (math.log(y[k + 1]) - math.log(y[k])) / dl
-        err = math.hypot(e[k] / y[k], e[k + 1] / y[k + 1]) / abs(dl)
+        err = math.hypot(math.hypot(e[k] / y[k], e[k + 1] / y[k + 1]),
+                         slope * math.hypot(ex[k] / x[k], ex[k + 1] / x[k + 1])) / abs(dl)
         out.append({"x": math.sqrt(x[k] * x[k + 1]), "slope": slope, "error": err})
     return out
 

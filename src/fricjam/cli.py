@@ -4,7 +4,8 @@
 Exit codes: 0 success; 2 bad input (nothing written); 3 a packing did not converge (it is still
 written, flagged ``converged = False``); 4 the result is not defined or not valid (``moduli``: a
 network with floppy modes; ``strain``: contacts changed or slid during the experiment;
-``omega-star``: a state does not resolve its window).
+``omega-star``: a state does not resolve its window); 5 some study tasks failed (an error; see
+``study status``).
 """
 
 import argparse
@@ -483,7 +484,14 @@ def _cmd_study_run(args):
     t0 = time.perf_counter()
     ran = run_study(study, root, executor, progress=not args.quiet)
     wall = time.perf_counter() - t0
-    out = {"study": study.name, "root": str(root), "tasks": total, "ran": ran, "wall": wall}
+    from .study import status
+
+    failed = [f for f in status(root)["failures"] if f["status"] == "error"]
+    out = {"study": study.name, "root": str(root), "tasks": total, "ran": ran, "wall": wall,
+           "failed": len(failed)}
+    if failed and len(failed) == total:
+        print(f"all {total} tasks failed; see 'fricjam study status {root}'", file=sys.stderr)
+        return 5
     if not args.no_report:
         from .figures import make_figures
         from .report import write_report
@@ -498,6 +506,49 @@ def _cmd_study_run(args):
     else:
         print(f"{ran} of {total} tasks run in {wall:.1f} s" +
               (f"; report: {out['report']}" if "report" in out else ""))
+    if failed:
+        print(f"{len(failed)} of {total} tasks failed (an error, not a packing that did not "
+              f"converge); see why with 'fricjam study status {root}', and run the study again "
+              "to retry them", file=sys.stderr)
+        return 5
+    return 0
+
+
+def _cmd_fit(args):
+    from .claims import CLAIMS, fit_claims
+    from .results import load_results
+
+    res = load_results(args.root)
+    fits = fit_claims(res.table, res.omega_star, args.delta_z_max, args.p_min, args.p_max)
+    keys = ["exponent", "exponent_error", "prefactor", "prefactor_error", "chi2", "dof", "n",
+            "window", "verdict", "left_out", "full_range", "expected"]
+    zkeys = ["z_J", "z_J_error", "beta", "beta_error", "beta_fixed", "chi2", "dof", "n", "window",
+             "left_out"]
+    out = {c.key: {k: fits[c.key].get(k) for k in keys} for c in CLAIMS}
+    out["z"] = {mu: {k: v.get(k) for k in zkeys} for mu, v in fits["z"].items()}
+    out["z_beta_free"] = {mu: {k: v.get(k) for k in zkeys + ["verdict"]}
+                          for mu, v in fits["z_beta_free"].items()}
+    out["n_system"] = fits.get("n_system")
+    if "by_n" in fits:
+        out["by_n"] = {n: {c.key: {k: f[c.key].get(k) for k in keys[:9]} for c in CLAIMS}
+                       for n, f in fits["by_n"].items()}
+    if args.json:
+        json.dump(out, sys.stdout, indent=2)
+        print()
+        return 0
+    print(f"{'claim':<32} {'window':<22} {'exponent':>17} {'claimed':>8} {'chi2/dof':>9} "
+          f"{'states':>6}  verdict")
+    for c in CLAIMS:
+        f = out[c.key]
+        e = "-" if f["exponent"] is None else f"{f['exponent']:.3f} +- {f['exponent_error']:.3f}"
+        chi = f"{f['chi2'] / f['dof']:.2f}" if f.get("dof") else "-"
+        print(f"{c.key:<32} {fits[c.key]['window_text']:<22} {e:>17} {c.expected:>8.3g} "
+              f"{chi:>9} {f['n']:>6}  {f['verdict']}")
+    for mu, f in out["z"].items():
+        g = out["z_beta_free"][mu]
+        zj = "-" if f["z_J"] is None else f"{f['z_J']:.4f} +- {f['z_J_error']:.4f}"
+        beta = "-" if g["beta"] is None else f"{g['beta']:.3f} +- {g['beta_error']:.3f}"
+        print(f"z, mu={mu:<6} z_J (beta=1/3) {zj:<20} beta free: {beta:<16} {g['verdict']}")
     return 0
 
 
@@ -633,6 +684,7 @@ def build_parser():
     from .contact import LEVER_ARMS, TANGENTIAL
     from .grains import DISTRIBUTIONS, INERTIA_FACTOR
     from .protocol import RECIPES, RELAX_METHODS
+    from .study import PRESETS
 
     p = argparse.ArgumentParser(prog="fricjam", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"fricjam {__version__}")
@@ -749,7 +801,8 @@ def build_parser():
                          description="Prepare and analyse every packing of a study (skipping "
                          "completed tasks), then collect it and write its figures and report.")
     sr.add_argument("config", nargs="?", default=None, help="study TOML file")
-    sr.add_argument("--preset", choices=("quick", "paper"), default=None, help="a built-in study")
+    sr.add_argument("--preset", choices=tuple(PRESETS), default=None,
+                    help="a built-in study: " + ", ".join(PRESETS))
     sr.add_argument("--out", default=None, help="study directory (default: the study's name)")
     sr.add_argument("--workers", type=_positive(int, "workers"), default=None,
                     help="local worker processes (default: all cores)")
@@ -762,6 +815,19 @@ def build_parser():
     ss.add_argument("root", help="study directory")
     ss.add_argument("--json", action="store_true", help="print JSON")
     ss.set_defaults(func=_cmd_study_status)
+    ft = sub.add_parser("fit", help="refit the claims of a collected study with other windows",
+                        description="Fit the seed paper's scaling claims on a collected study "
+                        "(fricjam study collect) with its default windows or others, without "
+                        "recomputing anything: exponent, error, chi^2/dof, verdict, the states "
+                        "left out.  Exit status 2 if the window leaves fewer than 3 states in "
+                        "every claim.")
+    ft.add_argument("root", help="study directory")
+    ft.add_argument("--delta-z-max", type=_positive(float, "delta-z-max"), default=None,
+                    help="Delta z window of the small-Delta-z claims (default 0.5)")
+    ft.add_argument("--p-min", type=_positive(float, "p-min"), default=None, help="lowest pressure")
+    ft.add_argument("--p-max", type=_positive(float, "p-max"), default=None, help="highest pressure")
+    ft.add_argument("--json", action="store_true", help="print JSON")
+    ft.set_defaults(func=_cmd_fit)
     sc = ssub.add_parser("collect", help="results table, DOS dataset, omega* and fits")
     sc.add_argument("root", help="study directory")
     sc.add_argument("--json", action="store_true", help="print JSON")

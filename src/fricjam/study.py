@@ -43,6 +43,13 @@ PRESETS = {
     "paper": {"name": "paper", "n": 1000, "mu": [0, "0+", 0.01, 0.1, 0.3, 1, 10, "inf"],
               "pressure": [5e-6, 2e-5, 1e-4, 5e-4, 2e-3, 1e-2, 3e-2], "realizations": 20,
               "seed": 0},
+    # finite size and low pressure: the realizations per N pool about the same number of modes
+    # below omega* (~1.2 / sqrt(N(omega < omega*)) in ln omega*, about 5 % where Delta z >= 0.3);
+    # spectra by "auto": dense up to N ~ 2000, KPM above (cheaper than dense and than slicing
+    # 3 omega* at N = 4096, benchmarks/README.md); the method is recorded per task
+    "scaling": {"name": "scaling", "n": [256, 1024, 4096], "mu": [0, "0+", 1, "inf"],
+                "pressure": [1e-6, 4e-6, 1.6e-5, 6.4e-5, 2.5e-4, 1e-3],
+                "realizations": {"256": 24, "1024": 8, "4096": 3}, "seed": 0},
 }
 _TOP = {"name", "n", "mu", "pressure", "realizations", "seed", "law", "protocol", "tolerances",
         "analysis"}
@@ -186,8 +193,11 @@ def validate_study(raw):
     check_options(analysis["variant"], "packing", analysis["mobilized"])
     from .modes import METHODS
 
-    if analysis["method"] not in METHODS:
-        raise ValueError(f"[analysis] method must be one of {list(METHODS)}, got "
+    # "slice" needs a frequency cut, which a study has no key for: the whole spectrum of a study
+    # packing is dense (N <~ 3000) or KPM
+    allowed = [m for m in METHODS if m != "slice"]
+    if analysis["method"] not in allowed:
+        raise ValueError(f"[analysis] method must be one of {allowed}, got "
                          f"{analysis['method']!r}")
     protocol = Protocol(**raw.get("protocol", {}))
     tolerances = Tolerances(**raw.get("tolerances", {}))
