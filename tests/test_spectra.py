@@ -110,6 +110,36 @@ def test_methods_and_their_errors(matrix):
             fricjam.vibrational_modes(pk, "full", method="kpm")
 
 
+def test_collapse_modes_slice_below_a_kpm_estimate_of_omega_star(matrix):
+    """Above the dense limit a collapse spectrum holds exactly the modes below 5 omega*, omega*
+    estimated from KPM within 30 % of the dense crossover fit; where the cut would hold more than
+    half the modes, the spectrum is dense."""
+    from fricjam.collapse import CUT_FACTOR, Spectrum, collapse_modes, crossover_fit
+
+    pk, _, _, _ = matrix
+    friction = "on" if pk.mu > 0 else "off"  # mu = 0 as a study computes it
+    dense = fricjam.vibrational_modes(pk, friction=friction, method="dense")
+    lam = dense.eigenvalues
+    exact = crossover_fit(Spectrum.from_dos(fricjam.density_of_states([dense], scale=False)))[0]
+    m = collapse_modes(pk, friction=friction, dense_max_dof=100)
+    choice = m.meta["cut_choice"]
+    assert m.method == choice["method"] == "slice" and CUT_FACTOR == 5
+    assert abs(math.log(choice["omega_star"] / exact)) < math.log(1.3)
+    assert math.sqrt(m.cut) == pytest.approx(5 * choice["omega_star"], rel=1e-12)
+    np.testing.assert_allclose(m.eigenvalues, dense.eigenvalues[:len(m.eigenvalues)],
+                               atol=1e-10 * lam.max())
+    assert np.sum(dense.eigenvalues < m.cut) == len(m.eigenvalues)
+    assert choice["fraction"] == pytest.approx(len(m.eigenvalues) / dense.n_dof, abs=0.03)
+    wide = collapse_modes(pk, friction=friction, dense_max_dof=100, cut_factor=1e3)
+    assert wide.method == "dense" and wide.meta["cut_choice"]["fraction"] > 0.5
+    if pk.mu == 0:  # mu = 0+: Delta z ~ 1 puts 5 omega* above the whole spectrum
+        assert collapse_modes(pk, friction="on", dense_max_dof=100).method == "dense"
+    small = collapse_modes(pk)
+    assert small.method == "dense" and "cut_choice" not in small.meta
+    with pytest.raises(ValueError, match="cut_factor must be a number above"):
+        collapse_modes(pk, cut_factor=2)
+
+
 def test_spectra_of_every_method_round_trip(matrix, tmp_path):
     pk, _, _, lam = matrix
     top = math.sqrt(lam.max())

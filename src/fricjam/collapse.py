@@ -670,3 +670,64 @@ def _maybe(fn, *args, size=None):
         return fn(*args)
     except (ValueError, RuntimeError, FloatingPointError):
         return math.nan if size is None else np.full(size, np.nan)
+
+
+#: a collapse spectrum reaches this multiple of a KPM estimate of omega* (the widest systematic
+#: window ends at 4 omega*; the rest is margin for a state whose omega* the estimate undershoots)
+CUT_FACTOR = 5.0
+#: above this fraction of the modes below the cut, the dense solve is cheaper than slicing
+#: (N = 4096, mu = 1: slicing 10 % of the modes takes 0.16 of the dense time, 20 % 0.30)
+SLICE_MAX_FRACTION = 0.5
+
+
+def collapse_modes(packing, variant="leiden", friction="on", mobilized="stick", method="auto",
+                   dense_max_dof=None, cut_factor=CUT_FACTOR, source=None):
+    """The spectrum of one packing as the omega* collapse needs it.
+
+    ``method="auto"``: the whole spectrum densely up to
+    :data:`fricjam.modes.AUTO_DENSE_MAX_DOF` degrees of freedom; above, every mode below
+    ``cut_factor`` times an estimate of omega* by slicing (exact eigenvalues), the estimate being
+    the crossover fit (:func:`crossover_fit`) of the packing's KPM density of states, which costs
+    a few percent of the slices.  Where the cut holds more than :data:`SLICE_MAX_FRACTION` of the
+    modes, or the KPM spectrum resolves no crossover, the spectrum is dense after all.  The choice
+    is recorded in ``meta["cut_choice"]``.  Any other ``method`` is passed to
+    :func:`fricjam.modes.vibrational_modes` unchanged.
+
+    Returns
+    -------
+    fricjam.modes.Modes or fricjam.kpm.KPMSpectrum
+    """
+    from .dos import density_of_states
+    from .modes import AUTO_DENSE_MAX_DOF, DENSE_MAX_DOF, vibrational_modes
+
+    if not (isinstance(cut_factor, (int, float)) and cut_factor > WINDOW[1]):
+        raise ValueError(f"cut_factor must be a number above the window's top {WINDOW[1]}, got "
+                         f"{cut_factor!r}")
+    limit = AUTO_DENSE_MAX_DOF if dense_max_dof is None else dense_max_dof
+    if not (isinstance(limit, int) and limit >= 1):
+        raise ValueError(f"dense_max_dof must be a positive integer, got {dense_max_dof!r}")
+    options = dict(variant=variant, friction=friction, mobilized=mobilized, source=source)
+    if method != "auto":
+        return vibrational_modes(packing, method=method, **options)
+    # "auto" below the limit is dense, above it KPM
+    kpm = vibrational_modes(packing, method="auto", dense_max=limit, **options)
+    if not isinstance(kpm, KPMSpectrum):
+        return kpm
+    choice = {"estimate": "kpm crossover fit", "cut_factor": float(cut_factor)}
+    try:
+        kd = density_of_states([kpm], scale=False)
+        spectrum = Spectrum.from_kpm(kd)
+        estimate = crossover_fit(spectrum)[0]
+        cut = cut_factor * estimate
+        fraction = spectrum.modes_below(min(cut, kd.omega_max)) / kd.n_modes
+        choice.update(omega_star=estimate, omega_max=cut, fraction=fraction)
+        cheaper = fraction <= SLICE_MAX_FRACTION or kpm.n_dof > DENSE_MAX_DOF
+        method = "slice" if cheaper else "dense"
+    except UnresolvedStateError as e:
+        if kpm.n_dof > DENSE_MAX_DOF:
+            raise
+        choice["unresolved"] = str(e)
+        method, cut = "dense", None
+    modes = vibrational_modes(packing, method=method, omega_max=cut, **options)
+    modes.meta["cut_choice"] = {**choice, "method": method}
+    return modes

@@ -91,7 +91,8 @@ class DensityOfStates:
         edges : ndarray, shape (B + 1,)
         density : ndarray, shape (B,)
             D(omega) per bin; sums times widths to the fraction of modes inside the edges (1 for
-            complete spectra with the default range).
+            complete spectra with the default range); NaN in a bin reaching above
+            :attr:`omega_max` (its count is not known).
         """
         if bin_width is not None and not bin_width > 0:
             raise ValueError(f"bin_width must be positive, got {bin_width!r}")
@@ -103,7 +104,8 @@ class DensityOfStates:
             if bins[-1] < hi:
                 bins = np.append(bins, bins[-1] + width)
         counts, edges = np.histogram(self.omega, bins=bins)
-        return edges, counts / (self.n_modes * np.diff(edges))
+        density = counts / (self.n_modes * np.diff(edges))
+        return edges, np.where(edges[1:] <= self.omega_max * (1 + 1e-12), density, np.nan)
 
     def summary(self):
         return {**self.meta, "n_packings": self.n_packings, "n_modes": self.n_modes,

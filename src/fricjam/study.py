@@ -45,8 +45,9 @@ PRESETS = {
               "seed": 0},
     # finite size and low pressure: the realizations per N pool about the same number of modes
     # below omega* (~1.2 / sqrt(N(omega < omega*)) in ln omega*, about 5 % where Delta z >= 0.3);
-    # spectra by "auto": dense up to N ~ 2000, KPM above (cheaper than dense and than slicing
-    # 3 omega* at N = 4096, benchmarks/README.md); the method is recorded per task
+    # spectra by "auto" (fricjam.collapse.collapse_modes): dense up to N ~ 2000, above it the
+    # exact modes below 5 omega* by slicing, omega* estimated from KPM (at N = 4096 about 15 % of
+    # the modes, a quarter of the dense time); the method and cut are recorded per task
     "scaling": {"name": "scaling", "n": [256, 1024, 4096], "mu": [0, "0+", 1, "inf"],
                 "pressure": [1e-6, 4e-6, 1.6e-5, 6.4e-5, 2.5e-4, 1e-3],
                 "realizations": {"256": 24, "1024": 8, "4096": 3}, "seed": 0},
@@ -352,7 +353,7 @@ def _shared_packing(task, root):
 def _run_task(task, root, out):
     from .elasticity import FloppyNetworkError, elastic_moduli
     from .io import save_modes
-    from .modes import vibrational_modes
+    from .collapse import collapse_modes
 
     t0 = time.perf_counter()
     pk_path = root / "packings" / f"{task.packing_id}.h5"
@@ -370,14 +371,14 @@ def _run_task(task, root, out):
         row["status"] = "not converged"
     else:
         a = task.study.analysis
-        modes = vibrational_modes(pk, a["variant"], friction_mode(task.mu), a["mobilized"],
-                                  method=a.get("method", "auto"),
-                                  source=str(pk_path.relative_to(root)))
+        modes = collapse_modes(pk, a["variant"], friction_mode(task.mu), a["mobilized"],
+                               method=a.get("method", "auto"), source=str(pk_path.relative_to(root)))
         save_modes([modes], out / "modes.h5")
         net = modes.meta["network"]
         row.update({"z": net["z"], "z_all": net["z_all"], "rattler_fraction": net["rattler_fraction"],
                     "mobilized_fraction": net["mobilized_fraction"], "n_m": net["n_m"],
                     "delta_z": net["delta_z"], "method": modes.method,
+                    "omega_max": math.sqrt(modes.cut) if getattr(modes, "cut", None) else None,
                     "zero_modes": None if modes.method == "kpm" else modes.n_zero,
                     "negative_modes": None if modes.method == "kpm" else modes.n_negative})
         try:
