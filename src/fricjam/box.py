@@ -85,3 +85,13 @@ def wrap_inplace(pos, h, hinv):
                 break
             pos[i, 0] -= h[0, 0] * kx + h[0, 1] * ky
             pos[i, 1] -= h[1, 0] * kx + h[1, 1] * ky
+
+
+def branch_vectors(positions, pairs, cell):
+    """Minimum-image vectors x_j - x_i of the pairs (i, j), shape (C, 2) (numpy form of
+    :func:`min_image`)."""
+    cell = np.asarray(cell, dtype=np.float64)
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    d = positions[pairs[:, 1]] - positions[pairs[:, 0]]
+    frac = d @ np.linalg.inv(cell).T
+    return (frac - np.rint(frac)) @ cell.T

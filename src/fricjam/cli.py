@@ -98,8 +98,16 @@ def _cmd_pack(args):
                         max_steps=args.max_steps, recipe=args.protocol)
     tol = Tolerances()
     validate(args.n, args.mu, args.pressure, args.seed, protocol, tol, law)
-    if args.protocol != "fricjam-2":
-        args.no_checkpoint = True  # checkpoints are protocol 2's
+    if args.protocol != "fricjam-2" or args.trajectory:
+        args.no_checkpoint = True  # checkpoints are protocol 2's, and lose a trajectory's frames
+    traj = [None] * len(args.pressure)
+    if args.trajectory:
+        from .trajectory import check_trajectory
+
+        base = check_trajectory(args.trajectory, args.every)[0]
+        traj = [base] if len(args.pressure) == 1 else [
+            base.with_name(f"{base.stem}_{Path(packing_filename(args.n, args.mu, p, args.seed)).stem}.gsd")
+            for p in args.pressure]
     if args.threads is not None:
         check_threads(args.threads)
     out = Path(args.out)
@@ -110,17 +118,20 @@ def _cmd_pack(args):
                   threads=args.threads)
     try:
         if args.ladder:  # one trajectory: no checkpoints
-            packings = prepare(args.n, args.mu, list(args.pressure), args.seed, ladder=True, **common)
+            packings = prepare(args.n, args.mu, list(args.pressure), args.seed, ladder=True,
+                               trajectory=traj if args.trajectory else None,
+                               frame_every=args.every, **common)
         else:
             packings = []
-            for p in args.pressure:
+            for p, tr in zip(args.pressure, traj):
                 path = out / packing_filename(args.n, args.mu, p, args.seed)
                 ckpt = None if args.no_checkpoint else path.with_name(path.name + ".checkpoint")
                 if ckpt is not None and ckpt.exists() and not args.quiet:
                     print(f"resuming {path.name} from its checkpoint at step "
                           f"{checkpoint.steps_done(ckpt):,d}", file=sys.stderr)
                 packings.append(prepare(args.n, args.mu, p, args.seed, checkpoint=ckpt,
-                                        checkpoint_every=args.checkpoint_every, **common))
+                                        checkpoint_every=args.checkpoint_every, trajectory=tr,
+                                        frame_every=args.every, **common))
     except NonFiniteError as e:
         if progress is not None:
             progress.done()
@@ -133,6 +144,8 @@ def _cmd_pack(args):
         path = pk.save(out / packing_filename(args.n, args.mu, pk.pressure_target, args.seed))
         s = pk.summary()
         s["file"] = str(path)
+        if args.trajectory:
+            s["trajectory"] = str(traj[list(args.pressure).index(pk.pressure_target)])
         rows.append(s)
         if not args.json:
             c = pk.convergence
@@ -620,6 +633,39 @@ def _cmd_export(args):
     return 0
 
 
+def _cmd_draw(args):
+    from .draw import draw_mode, draw_packing, draw_scene, save_picture, scene_from_gsd
+    from .io import check_output_dir, load_packing
+
+    src = Path(args.file)
+    out = Path(args.out) if args.out else src.with_suffix(".png")
+    if out.suffix.lower() not in (".png", ".svg", ".pdf"):
+        raise ValueError(f"--out must end in .png, .svg or .pdf, got {str(out)!r}")
+    check_output_dir(out)
+    drawing_mode = args.mode is not None or args.lowest
+    if src.suffix == ".gsd":
+        if drawing_mode:
+            raise ValueError("modes are drawn from a packing file, not a trajectory frame")
+        frame = -1 if args.frame is None else args.frame
+        fig = draw_scene(scene_from_gsd(src, frame), args.color, not args.no_forces)
+    else:
+        if args.frame is not None:
+            raise ValueError("--frame picks a frame of a .gsd trajectory, not of a packing file")
+        pk = load_packing(src)
+        if drawing_mode:
+            if args.mode is not None and args.lowest:
+                raise ValueError("give --mode K or --lowest, not both")
+            if not (pk.converged or args.force):
+                raise ValueError(f"{str(src)!r} did not converge; --force draws its modes anyway")
+            fig = draw_mode(pk, args.mode, args.lowest, args.variant, args.friction,
+                            args.mobilized)
+        else:
+            fig = draw_packing(pk, args.color, not args.no_forces)
+    save_picture(fig, out)
+    print(f"wrote {out}")
+    return 0
+
+
 def _cmd_import(args):
     from .contact import ContactLaw
     from .interchange import packing_from_geometry, read_lammps, read_xyz
@@ -720,6 +766,12 @@ def build_parser():
                     help="seconds between checkpoints (default 300): a killed run started again "
                     "resumes from FILE.h5.checkpoint to the same result")
     pk.add_argument("--no-checkpoint", action="store_true", help="write no checkpoints")
+    pk.add_argument("--trajectory", metavar="FILE.gsd", default=None,
+                    help="write the preparation frame by frame to this GSD file (for OVITO); "
+                    "with several pressures, one file per pressure, FILE_<packing name>.gsd; "
+                    "no checkpoints then")
+    pk.add_argument("--every", type=_positive(int, "every"), default=1000,
+                    help="steps between trajectory frames (default 1000)")
     pk.add_argument("--quiet", action="store_true", help="no progress display")
     pk.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     pk.set_defaults(func=_cmd_pack)
@@ -842,6 +894,36 @@ def build_parser():
     rp.add_argument("root", help="study directory")
     rp.add_argument("--out", default=None, help="output file (default STUDY/report.html)")
     rp.set_defaults(func=_cmd_report)
+
+    dr = sub.add_parser("draw", help="picture of a packing, a trajectory frame, or a mode",
+                        description="Draw a packing (or a frame of a .gsd trajectory): grains to "
+                        "scale in the periodic cell, force-bearing contacts as segments of width "
+                        "f_n / <f_n>, fully mobilized contacts in red, rattlers open; or one "
+                        "eigenmode of its dynamical matrix (--mode K, --lowest).")
+    dr.add_argument("file", help="packing HDF5 file, or a GSD trajectory (.gsd)")
+    dr.add_argument("--out", default=None, help="FILE.png, .svg or .pdf (default: the input "
+                    "name with .png)")
+    from .draw import COLORS
+
+    dr.add_argument("--color", choices=COLORS, default="rattler",
+                    help="grain colour: rattler (plain, rattlers open; default), z (contacts per "
+                    "grain) or mobilized (fully mobilized contacts per grain)")
+    dr.add_argument("--no-forces", action="store_true", help="no contact segments")
+    dr.add_argument("--frame", type=int, default=None,
+                    help="frame of a .gsd trajectory (default: the last)")
+    dr.add_argument("--mode", type=int, default=None, metavar="K",
+                    help="draw eigenmode K (ascending frequency from 0, zero modes included)")
+    dr.add_argument("--lowest", action="store_true", help="draw the lowest non-zero mode")
+    from .dynamical import MOBILIZED, VARIANTS
+    from .network import FRICTION_MODES
+
+    dr.add_argument("--variant", choices=VARIANTS, default="leiden", help="matrix terms (modes)")
+    dr.add_argument("--friction", choices=FRICTION_MODES, default="packing",
+                    help="tangential springs (modes; as in `fricjam modes`)")
+    dr.add_argument("--mobilized", choices=MOBILIZED, default="stick",
+                    help="fully mobilized contacts in the matrix (modes)")
+    dr.add_argument("--force", action="store_true", help="draw modes of an unconverged packing")
+    dr.set_defaults(func=_cmd_draw)
 
     ex = sub.add_parser("export", help="write a packing as GSD, extended XYZ or LAMMPS files",
                         description="GSD (OVITO: diameters, contact network as bonds with f_n, f_t, "

@@ -50,47 +50,62 @@ def _box_2d(cell, what):
 
 
 # -- GSD --------------------------------------------------------------------------------------
-def write_gsd(packing, path):
-    """Write one GSD frame for OVITO (see the module docstring); returns the path."""
+def gsd_frame(positions, radii, cell, angles, pairs, *, velocities=None, masses=None,
+              inertia=None, step=0, log=None):
+    """One 2D GSD frame (``gsd.hoomd.Frame``): the grains and the given pairs as bonds of type
+    "contact"; ``log`` entries are stored as ``frame.log`` (per-bond arrays under ``bonds/``)."""
     import gsd.hoomd
 
-    lx, ly, xy = _box_2d(packing.cell, "GSD")
-    net = _network(packing)
+    lx, ly, xy = _box_2d(cell, "GSD")
     frame = gsd.hoomd.Frame()
     frame.configuration.box = [lx, ly, 0.0, xy / ly, 0.0, 0.0]
     frame.configuration.dimensions = 2
-    n = packing.n
+    frame.configuration.step = int(step)
+    n = len(radii)
     # HOOMD positions lie in [-L/2, L/2): shift by the cell centre
-    frac = packing.positions @ np.linalg.inv(packing.cell).T
+    frac = positions @ np.linalg.inv(cell).T
     frac -= np.floor(frac + 0.5)
-    pos = frac @ packing.cell.T
+    zero = np.zeros(n)
     frame.particles.N = n
     frame.particles.types = ["grain"]
     frame.particles.typeid = np.zeros(n, dtype=np.uint32)
-    frame.particles.position = np.column_stack([pos, np.zeros(n)])
-    frame.particles.diameter = 2.0 * packing.radii
-    half = 0.5 * packing.angles
-    frame.particles.orientation = np.column_stack([np.cos(half), np.zeros(n), np.zeros(n), np.sin(half)])
-    frame.particles.velocity = np.column_stack([packing.velocities, np.zeros(n)])
-    from .grains import masses
-
-    m, inertia = masses(packing.radii, packing.shape, packing.density)
-    frame.particles.mass = m
-    frame.particles.moment_inertia = np.column_stack([np.zeros(n), np.zeros(n), inertia])
-    keep = net.contacts
-    pairs = packing.contact_pairs[keep]
+    frame.particles.position = np.column_stack([frac @ cell.T, zero])
+    frame.particles.diameter = 2.0 * radii
+    half = 0.5 * angles
+    frame.particles.orientation = np.column_stack([np.cos(half), zero, zero, np.sin(half)])
+    if velocities is not None:
+        frame.particles.velocity = np.column_stack([velocities, zero])
+    if masses is not None:
+        frame.particles.mass = masses
+    if inertia is not None:
+        frame.particles.moment_inertia = np.column_stack([zero, zero, inertia])
+    pairs = np.asarray(pairs).reshape(-1, 2)
     frame.bonds.N = len(pairs)
     frame.bonds.types = ["contact"]
     frame.bonds.typeid = np.zeros(len(pairs), dtype=np.uint32)
     frame.bonds.group = pairs.astype(np.uint32)
-    frame.log = {
-        "bonds/f_n": packing.f_n[keep], "bonds/f_t": packing.f_t[keep],
-        "bonds/overlap": packing.overlap[keep],
-        "bonds/mobilized": net.mobilized[keep].astype(np.uint8),
-        "particles/rattler": net.rattler.astype(np.uint8),
-        "particles/radius": packing.radii,
-        "fricjam/pressure": np.array([packing.pressure]), "fricjam/mu": np.array([packing.mu]),
-    }
+    frame.log = {"particles/radius": np.asarray(radii, dtype=np.float64), **(log or {})}
+    return frame
+
+
+def write_gsd(packing, path):
+    """Write one GSD frame for OVITO (see the module docstring); returns the path."""
+    import gsd.hoomd
+
+    from .grains import masses
+
+    net = _network(packing)
+    keep = net.contacts
+    m, inertia = masses(packing.radii, packing.shape, packing.density)
+    frame = gsd_frame(
+        packing.positions, packing.radii, packing.cell, packing.angles,
+        packing.contact_pairs[keep], velocities=packing.velocities, masses=m, inertia=inertia,
+        log={"bonds/f_n": packing.f_n[keep], "bonds/f_t": packing.f_t[keep],
+             "bonds/overlap": packing.overlap[keep],
+             "bonds/mobilized": net.mobilized[keep].astype(np.uint8),
+             "particles/rattler": net.rattler.astype(np.uint8),
+             "fricjam/pressure": np.array([packing.pressure]),
+             "fricjam/mu": np.array([packing.mu])})
     with atomic_write(path) as tmp:
         with gsd.hoomd.open(str(tmp), mode="w", precision="double") as f:
             f.append(frame)

@@ -59,6 +59,7 @@ import json
 import math
 import time
 from dataclasses import asdict, dataclass, fields
+from pathlib import Path
 
 import numpy as np
 
@@ -396,12 +397,17 @@ class Preparation:
         chunk.
     record : dict, optional
         The record of an interrupted preparation of this engine (from a checkpoint).
+    frames : (int, callable), optional
+        ``(every, write)``: :meth:`run` calls ``write(engine, stage)`` at the start, every
+        ``every`` steps and at the end (:mod:`fricjam.trajectory`); the steps are the same.
     """
 
-    def __init__(self, engine, law, protocol, tolerances, p_target, progress=None, record=None):
+    def __init__(self, engine, law, protocol, tolerances, p_target, progress=None, record=None,
+                 frames=None):
         self.engine, self.law, self.protocol, self.tol = engine, law, protocol, tolerances
         self.p_target = float(p_target)
         self.progress = progress
+        self.frames = frames
         self.relax_mode = MODE_FIRE if protocol.relax == "fire" else MODE_MD
         self.record = record if record is not None else {
             "p_target": self.p_target, "start": engine.steps, "stage": "inflate", "stages": [],
@@ -454,12 +460,32 @@ class Preparation:
         """Advance until finished; call ``on_checkpoint(self)`` every ``every`` seconds of wall
         time (at a chunk boundary)."""
         last = time.perf_counter()
+        e = self.engine
+        if self.frames is not None and e.steps == self.record["start"]:
+            self.frames[1](e, self.stage)
         while not self.finished:
             self.advance()
             if on_checkpoint is not None and time.perf_counter() - last >= every:
                 on_checkpoint(self)
                 last = time.perf_counter()
+        if self.frames is not None and (e.steps - self.record["start"]) % self.frames[0]:
+            self.frames[1](e, self.stage)
         return self
+
+    def _steps(self, n, ctl):
+        """``n`` steps, in calls that end on the frame steps when frames are written (the kernel
+        carries its whole state between calls, so the bits do not change)."""
+        e = self.engine
+        if self.frames is None:
+            e.run(n, ctl)
+            return
+        every, write = self.frames
+        end = e.steps + n
+        while e.steps < end:
+            done = e.steps - self.record["start"]
+            e.run(min(every - done % every, end - e.steps), ctl)
+            if (e.steps - self.record["start"]) % every == 0:
+                write(e, self.stage)
 
     def advance(self):
         """Run one chunk of the current stage and take the transition it calls for."""
@@ -478,7 +504,7 @@ class Preparation:
             n = min(n, self.tol.window - r["window"])
         t0, s0 = time.perf_counter(), e.steps
         try:
-            e.run(n, ctl)
+            self._steps(n, ctl)
         except NonFiniteError as err:
             err.stage = stage
             raise
@@ -685,7 +711,8 @@ def relax(engine, law, protocol, tolerances, p_ref, max_steps, progress=None):
 
 
 def prepare(n, mu=None, pressure=None, seed=0, *, law=None, protocol=None, tolerances=None,
-            ladder=False, progress=None, checkpoint=None, checkpoint_every=300.0, threads=None):
+            ladder=False, progress=None, checkpoint=None, checkpoint_every=300.0, threads=None,
+            trajectory=None, frame_every=1000):
     """Make jammed packings of frictional grains at target pressures.
 
     Parameters
@@ -719,6 +746,12 @@ def prepare(n, mu=None, pressure=None, seed=0, *, law=None, protocol=None, toler
     threads : int, optional
         Threads of the time stepper (default: :func:`fricjam.engine.default_threads`); the
         result does not depend on it.
+    trajectory : str or path-like, or a sequence of them, optional
+        GSD file(s), one per target pressure in the order given, that receive a frame of the
+        preparation every ``frame_every`` steps (:mod:`fricjam.trajectory`); the packings are
+        bit for bit those of a run without.  Not with ``checkpoint``.
+    frame_every : int
+        Steps between trajectory frames.
 
     Returns
     -------
@@ -750,6 +783,20 @@ def prepare(n, mu=None, pressure=None, seed=0, *, law=None, protocol=None, toler
 
     if checkpoint is not None and protocol.recipe != "fricjam-2":
         raise ValueError(f"checkpoints need the fricjam-2 recipe, not {protocol.recipe!r}")
+    paths = [None] * len(targets)
+    if trajectory is not None:
+        from .trajectory import check_trajectory, recording
+
+        many = [trajectory] if isinstance(trajectory, (str, Path)) else list(trajectory)
+        if len(many) != len(targets):
+            raise ValueError(f"trajectory needs one file per target pressure ({len(targets)}), "
+                             f"got {len(many)}")
+        paths = [check_trajectory(p, frame_every)[0] for p in many]
+        if checkpoint is not None:
+            raise ValueError("a trajectory and a checkpoint do not go together (a resumed run "
+                             "would lose the frames before the interruption)")
+        if protocol.recipe != "fricjam-2":
+            raise ValueError(f"trajectories need the fricjam-2 recipe, not {protocol.recipe!r}")
     meta = {"protocol": asdict(protocol), "tolerances": asdict(tolerances), "ladder": bool(ladder),
             "version": PROTOCOL_VERSION if protocol.recipe == "fricjam-2" else 1}
     if protocol.recipe == "fricjam-1":
@@ -766,16 +813,21 @@ def prepare(n, mu=None, pressure=None, seed=0, *, law=None, protocol=None, toler
         pk = prep.packing(seed, meta)
         _checkpoint.remove(checkpoint)
         return pk
+    def run(engine, k):
+        if paths[k] is None:
+            return Recipe(engine, law, protocol, tolerances, targets[k], progress).run() \
+                .packing(seed, meta)
+        with recording(paths[k]) as write:
+            return Preparation(engine, law, protocol, tolerances, targets[k], progress,
+                               frames=(int(frame_every), write)).run().packing(seed, meta)
+
     if ladder:
-        order = np.argsort(targets, kind="stable")
         engine = start()
         out = [None] * len(targets)
-        for k in order:
-            out[k] = Recipe(engine, law, protocol, tolerances, targets[k], progress).run() \
-                .packing(seed, meta)
+        for k in np.argsort(targets, kind="stable"):
+            out[k] = run(engine, k)
     else:
-        out = [Recipe(start(), law, protocol, tolerances, p, progress).run().packing(seed, meta)
-               for p in targets]
+        out = [run(start(), k) for k in range(len(targets))]
     return out[0] if single else out
 
 
