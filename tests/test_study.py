@@ -61,6 +61,23 @@ def test_tiny_study_end_to_end(tiny, capsys):
     assert np.all(np.diff(ds["idos"].values, axis=2) >= 0)
     assert (ds["n_packings"].values == 2).all()
     assert set(res.fits) >= {"z", "omega_star_vs_p", "G/K_vs_delta_z", "K/p^(1/3)", "left_out"}
+    # force statistics: PDFs over the network contacts of each state's packings
+    from fricjam.network import contact_network
+    from fricjam.results import FORCE_BINS, MOBILIZATION_BINS
+
+    rows = t[(t["mu"] == "1") & (t["pressure_target"] == 1e-3)]
+    pks = [fricjam.load_packing(tiny / "packings" / f"{pid}.h5") for pid in rows["packing"]]
+    keeps = [contact_network(pk).contacts for pk in pks]
+    x = np.concatenate([pk.f_n[k] / pk.f_n[k].mean() for pk, k in zip(pks, keeps)])
+    m = np.concatenate([np.abs(pk.f_t[k]) / pk.f_n[k] for pk, k in zip(pks, keeps)])
+    expect = np.histogram(x, FORCE_BINS)[0] / (len(x) * np.diff(FORCE_BINS))
+    np.testing.assert_allclose(ds["force_pdf"].sel(mu="1", pressure=1e-3).values, expect)
+    expect = np.histogram(m, MOBILIZATION_BINS)[0] / (len(m) * np.diff(MOBILIZATION_BINS))
+    np.testing.assert_allclose(ds["mobilization_pdf"].sel(mu="1", pressure=1e-3).values, expect)
+    assert np.isnan(ds["mobilization_pdf"].sel(mu="0").values).all()
+    assert np.isnan(ds["mobilization_pdf"].sel(mu="0+").values).all()
+    mean = (ds["force_pdf"].sel(mu="0") * np.diff(FORCE_BINS) * ds["force"]).sum("force").values
+    np.testing.assert_allclose(mean, 1.0, atol=0.05)  # <f_n / <f_n>> = 1 (to the binning)
     # figures and report from the stored results
     assert cli.main(["figures", str(tiny)]) == 0
     for name in FIGURES:
@@ -68,7 +85,11 @@ def test_tiny_study_end_to_end(tiny, capsys):
             assert (tiny / "figures" / f"{name}.{ext}").stat().st_size > 1000, name
     assert cli.main(["report", str(tiny)]) == 0
     page = (tiny / "report.html").read_text()
-    assert page.count("<img") == len(FIGURES) and "z_J" in page and fricjam.__version__ in page
+    pictures = ["packing_mu0", "packing_mu0+", "packing_mu1", "mode"]
+    for name in pictures:
+        assert (tiny / "figures" / f"{name}.png").stat().st_size > 1000, name
+    assert page.count("<img") == len(FIGURES) + len(pictures)
+    assert "z_J" in page and fricjam.__version__ in page
     import pandas as pd
     from matplotlib.image import imread
 

@@ -175,11 +175,11 @@ def _check_color(color):
 
 
 def _figure(scene, ax, size):
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
     from matplotlib.patches import Polygon
 
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(size, size), layout="constrained")
+    if ax is None:  # a Figure without pyplot: no global state, nothing left open
+        ax = Figure(figsize=(size, size), layout="constrained").add_subplot()
     corners = np.array([[0, 0], [1, 0], [1, 1], [0, 1]]) @ scene.cell.T
     outline = Polygon(corners, closed=True, fill=False, lw=0.8, ec="0.3")
     ax.add_patch(outline)

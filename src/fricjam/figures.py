@@ -16,7 +16,13 @@ fig4b        G / K against Delta z (both conventions)
 slopes       local slopes d ln y / d ln x of the windowed claims
 ratios       y / x^claimed against x (flat where a claim holds)
 finite_size  the windowed exponents against N (studies with several N)
+forces       P(f_n / <f_n>) per mu at the lowest and the highest pressure
+mobilization P(|f_t| / (mu f_n)) per finite frictional mu at the lowest and highest pressure
 ===========  =====================================================================
+
+:func:`make_figures` also draws :data:`PICTURES`: one packing per mu at the lowest pressure
+(``packing_mu<mu>.png``, :func:`fricjam.draw.draw_packing`) and the lowest mode of one frictional
+one (``mode.png``), from the study's packing files.
 
 Dashed lines are the power laws of ``fits.json`` with their fitted exponents, over the states
 each was fitted on.  With several system sizes the paper's figures show the largest.  The style
@@ -118,6 +124,7 @@ def make_figures(results, out=None):
                 with atomic_write(path) as tmp:
                     fig.savefig(tmp, format=ext)
                 written.append(path)
+    written += list(pictures(res, out).values())
     return written
 
 
@@ -377,7 +384,74 @@ def finite_size(res, ax):
     _legend(ax, fontsize=5)
 
 
+def _pdfs(res, ax, var, coord, mus):
+    ds = res.dos
+    if var not in ds:
+        ax.text(0.5, 0.5, "not in this collection:\nrun 'fricjam study collect' again",
+                ha="center", va="center", transform=ax.transAxes)
+        return False
+    x = ds[coord].values
+    ps = res.study["pressure"]
+    for k, mu in enumerate(res.study["mu"]):
+        if mu not in mus:
+            continue
+        for p, ls in ((min(ps), "-"), (max(ps), "--")):
+            y = ds[var].sel(mu=mu, pressure=p).values
+            if np.isfinite(y).any() and np.nansum(y) > 0:
+                ax.plot(x, np.where(y > 0, y, np.nan), ls, color=_COLORS[k % len(_COLORS)],
+                        label=f"mu={mu}" if ls == "-" else "_")
+    ax.set_yscale("log")
+    ax.set_title(f"solid p = {min(ps):g}, dashed p = {max(ps):g}", fontsize=8)
+    return True
+
+
+def forces(res, ax):
+    """P(f_n / <f_n>) of the network contacts (mu = 0+ shares the mu = 0 packings)."""
+    if _pdfs(res, ax, "force_pdf", "force", [m for m in res.study["mu"] if m != "0+"]):
+        ax.set_xlabel(r"$f_n / \langle f_n \rangle$")
+        ax.set_ylabel("PDF")
+        _legend(ax)
+
+
+def mobilization(res, ax):
+    """P(|f_t| / (mu f_n)): the peak at 1 is the fully mobilized (sliding) contacts."""
+    finite = [m for m in res.study["mu"] if m not in ("0", "0+", "inf")]
+    if _pdfs(res, ax, "mobilization_pdf", "mobilization", finite):
+        ax.set_xlabel(r"$|f_t| / (\mu f_n)$")
+        ax.set_ylabel("PDF")
+        _legend(ax)
+
+
 FIGURES = {"fig1a": fig1a, "fig1b": fig1b, "fig1c": fig1c, "fig1d": fig1d, "fig1e": fig1e,
            "fig2a": fig2a, "fig2b": fig2b, "fig3a": fig3a, "fig3b": fig3b, "fig3c": fig3c,
            "fig3d": fig3d, "fig3e": fig3e, "fig4a": fig4a, "fig4b": fig4b, "slopes": slopes,
-           "ratios": ratios, "finite_size": finite_size}
+           "ratios": ratios, "finite_size": finite_size, "forces": forces,
+           "mobilization": mobilization}
+
+
+def pictures(res, out):
+    """Draw one packing per mu at the lowest pressure and the lowest mode of one frictional packing
+    (the first finite mu > 0, else any); returns ``{name: path}`` of the PNGs written."""
+    from .draw import draw_mode, draw_packing, save_picture
+    from .io import load_packing
+    from .study import friction_mode
+
+    t = res.table
+    ok = t[(t["status"] == "ok") & (t["n"] == t["n"].max())]
+    p0 = min(res.study["pressure"])
+    written, first = {}, {}
+    for mu in res.study["mu"]:
+        rows = ok[(ok["mu"] == mu) & (ok["pressure_target"] == p0)].sort_values("realization")
+        if not len(rows):
+            continue
+        pk = load_packing(res.root / "packings" / f"{rows['packing'].iloc[0]}.h5")
+        first[mu] = pk
+        name = f"packing_mu{mu}"
+        fig = draw_packing(pk, friction=friction_mode(mu), size=6.0)
+        written[name] = save_picture(fig, out / f"{name}.png")
+    frictional = [m for m in first if m not in ("0", "0+", "inf")] or list(first)
+    if frictional:
+        mu = frictional[0]
+        fig = draw_mode(first[mu], lowest=True, friction=friction_mode(mu), size=6.0)
+        written["mode"] = save_picture(fig, out / "mode.png")
+    return written

@@ -92,11 +92,18 @@ def write_report(results, path=None):
     res = results if isinstance(results, StudyResults) else load_results(results)
     path = Path(path) if path else res.root / "report.html"
     figs = res.root / "figures"
-    make_figures(res)  # always from the current collected results
+    written = make_figures(res)  # always from the current collected results
     fits, t = res.fits, res.table
-    images = "".join(
-        f"<figure><img src='data:image/png;base64,{base64.b64encode((figs / f'{n}.png').read_bytes()).decode()}'>"
-        f"<figcaption>{n}</figcaption></figure>" for n in FIGURES)
+
+    def figure(name, caption=None):
+        data = base64.b64encode((figs / f"{name}.png").read_bytes()).decode()
+        return (f"<figure><img src='data:image/png;base64,{data}'><figcaption>"
+                f"{html.escape(caption or name)}</figcaption></figure>")
+
+    images = "".join(figure(n) for n in FIGURES)
+    drawn = [p.stem for p in written if p.stem.startswith("packing_") or p.stem == "mode"]
+    pictures = "".join(figure(n, "lowest mode" if n == "mode" else n.replace("packing_", ""))
+                       for n in drawn)
     status = t["status"].value_counts().to_dict()
     left = fits.get("left_out", [])
     left_html = "".join(f"<li>N={x.get('n')}, mu={html.escape(str(x['mu']))}, "
@@ -128,6 +135,10 @@ per state).  Verdict: <i>consistent</i> if the exponent is within 2 standard err
 {_z_rows(fits, res.study['mu'])}</table>
 {_finite_size(fits)}
 <h3>omega* states left out of the collapse</h3><ul>{left_html}</ul>
+<h2>Packings at the lowest pressure</h2>
+<p>Grains to scale, force-bearing contacts of width f_n / &lt;f_n&gt;, fully mobilized contacts in
+red, rattlers open; and the lowest non-zero mode of one of them (arrows: translations, colour:
+rotations).</p>{pictures}
 <h2>Figures</h2>{images}
 <h2>Provenance</h2>
 <p>report by fricjam {__version__}; packings analysed by fricjam

@@ -6,7 +6,10 @@
   rattler and mobilized fractions, Delta z, K, G and their affine values, convergence numbers,
   runtime, status);
 * ``dos.nc`` (netCDF, xarray): per state (mu, p), the pooled DOS on bins of width 0.05 in
-  omega / p^(1/6), the integrated DOS on a log grid, omega* with its errors and the window scan;
+  omega / p^(1/6), the integrated DOS on a log grid, omega* with its errors and the window scan,
+  and the force statistics of the network contacts: the PDF of f_n / <f_n> (<f_n> per packing)
+  on :data:`FORCE_BINS` and of the mobilization |f_t| / (mu f_n) on :data:`MOBILIZATION_BINS`
+  (NaN without friction and at mu = inf);
 * ``omega_star.parquet``: omega* per state, from one collapse along the diagonal per family
   (frictionless mu = 0, two dof per grain; and all frictional states, mu = 0+ included), each
   family with its own absolute-scale convention (a free vertical offset is nearly degenerate with
@@ -29,6 +32,11 @@ import numpy as np
 BIN_WIDTH = 0.05
 IDOS_GRID = np.geomspace(1e-3, 20.0, 400)
 OVERLAPS = np.geomspace(1.5, 8.0, 10)
+#: bin edges of the f_n / <f_n> PDF (larger forces are counted in the normalization only)
+FORCE_BINS = np.linspace(0.0, 6.0, 61)
+#: bin edges of the |f_t| / (mu f_n) PDF; the last bin, [0.98, 1.01], holds the contacts at the
+#: Coulomb cap (which the preparation's final corrections move off it by up to ~1e-3)
+MOBILIZATION_BINS = np.append(np.linspace(0.0, 0.98, 50), 1.01)
 _OMEGA_COLUMNS = ["n", "mu", "pressure_target", "family", "omega_star", "error", "fit_error", "bootstrap",
                   "systematic", "systematic_estimated", "offset", "reference", "crossover",
                   "half_plateau", "z", "delta_z", "n_packings"]
@@ -110,15 +118,19 @@ def collect(root):
             arrays["omega_star"][a, i, j], arrays["omega_star_error"][a, i, j] = w, e
             arrays["omega_star_scan"][a, i, j] = sc
     omega_table = pd.DataFrame(om_rows, columns=list(om_rows[0]) if om_rows else _OMEGA_COLUMNS)
+    forces = force_statistics(root, table, sizes, mus, ps)
     axes = ("n", "mu", "pressure")
     ds = xr.Dataset(
         {"dos": (axes + ("omega",), arrays["dos"]), "idos": (axes + ("omega_grid",), arrays["idos"]),
          "n_packings": (axes, arrays["n_packings"]), "omega_star": (axes, arrays["omega_star"]),
          "omega_star_error": (axes, arrays["omega_star_error"]),
-         "omega_star_scan": (axes + ("overlap",), arrays["omega_star_scan"])},
+         "omega_star_scan": (axes + ("overlap",), arrays["omega_star_scan"]),
+         "force_pdf": (axes + ("force",), forces[0]),
+         "mobilization_pdf": (axes + ("mobilization",), forces[1])},
         coords={"n": sizes, "mu": list(mus), "pressure": list(ps),
                 "omega": 0.5 * (edges[1:] + edges[:-1]), "omega_grid": IDOS_GRID,
-                "overlap": OVERLAPS},
+                "overlap": OVERLAPS, "force": 0.5 * (FORCE_BINS[1:] + FORCE_BINS[:-1]),
+                "mobilization": 0.5 * (MOBILIZATION_BINS[1:] + MOBILIZATION_BINS[:-1])},
         attrs={"study": json.dumps(study), "frequency_units": "omega / p^(1/6), t0 = <D> sqrt(rho/E_eff)",
                "normalization": "3N'-2 modes per packing (2N'-2 at mu = 0)",
                "omega_star_window": "1 < omega/omega* < 3",
@@ -134,6 +146,37 @@ def collect(root):
     with atomic_write(root / "fits.json") as tmp:
         tmp.write_text(json.dumps(fits, indent=1))
     return load_results(root)
+
+
+def force_statistics(root, table, sizes, mus, ps):
+    """PDFs of f_n / <f_n> and of |f_t| / (mu f_n) over the network contacts of each state's
+    packings (the network as the state's analysis sees it), shape (n, mu, p, bins) each."""
+    from .io import load_packing
+    from .network import contact_network
+    from .study import friction_mode
+
+    dims = (len(sizes), len(mus), len(ps))
+    force = np.full(dims + (len(FORCE_BINS) - 1,), np.nan)
+    mob = np.full(dims + (len(MOBILIZATION_BINS) - 1,), np.nan)
+    ok = table[table["status"] == "ok"]
+    for (n, mu, p), rows in ok.groupby(["n", "mu", "pressure_target"]):
+        a, i, j = sizes.index(int(n)), mus.index(mu), ps.index(p)
+        ratios, slides = [], []
+        for pid in rows["packing"]:
+            pk = load_packing(root / "packings" / f"{pid}.h5")
+            keep = contact_network(pk, friction_mode(mu)).contacts
+            f_n = pk.f_n[keep]
+            if len(f_n):
+                ratios.append(f_n / f_n.mean())
+                if 0 < pk.mu < math.inf:
+                    slides.append(np.abs(pk.f_t[keep]) / (pk.mu * f_n))
+        if ratios:
+            x = np.concatenate(ratios)
+            force[a, i, j] = np.histogram(x, FORCE_BINS)[0] / (len(x) * np.diff(FORCE_BINS))
+        if slides:
+            x = np.concatenate(slides)
+            mob[a, i, j] = np.histogram(x, MOBILIZATION_BINS)[0] / (len(x) * np.diff(MOBILIZATION_BINS))
+    return force, mob
 
 
 def _collect_size(root, study, table, n):
