@@ -4,6 +4,7 @@ import math
 import os
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -157,9 +158,15 @@ def test_export_and_import_commands(tmp_path, capsys, frictionless_packing):
 
 
 def _lmp():
+    """lmp of this environment (the ``lammps`` extra), on PATH, or in $LAMMPS_VENV."""
     venv = Path(os.environ.get("LAMMPS_VENV", Path.home() / ".cache/fricjam-bench/lammps-venv"))
-    exe = shutil.which("lmp") or (venv / "bin" / "lmp")
-    return Path(exe) if Path(exe).exists() else None
+    for exe in (Path(sys.prefix) / "bin" / "lmp", shutil.which("lmp"), venv / "bin" / "lmp"):
+        if exe and Path(exe).exists():
+            return Path(exe)
+    if os.environ.get("FRICJAM_REQUIRE_LAMMPS"):
+        raise RuntimeError("FRICJAM_REQUIRE_LAMMPS is set but no lmp was found: install the "
+                           "'lammps' extra (pip install -e '.[dev,lammps]')")
+    return None
 
 
 @pytest.mark.skipif(_lmp() is None, reason="no LAMMPS executable (lmp on PATH or in $LAMMPS_VENV)")
