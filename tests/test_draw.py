@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 
 import fricjam  # noqa: E402
 from fricjam import cli  # noqa: E402
-from fricjam.draw import (contact_segments, draw_mode, draw_packing, grain_images,  # noqa: E402
+from fricjam.draw import (FORCE_WIDTH, contact_segments, draw_mode, draw_packing, grain_images,  # noqa: E402
                           mode_index, save_picture, scene_from_gsd, scene_of)
 from fricjam.network import contact_network  # noqa: E402
 
@@ -59,8 +59,11 @@ def test_drawn_segments_are_the_force_bearing_network(packing):
     drawn = np.array(lines.get_segments())
     np.testing.assert_allclose(drawn, seg)
     widths = np.asarray(lines.get_linewidths())
-    np.testing.assert_allclose(widths / widths[0], packing.f_n[net.contacts][contact]
-                               / packing.f_n[net.contacts][contact[0]], rtol=1e-12)
+    f = packing.f_n[net.contacts]
+    ax = fig.axes[0]
+    points = 72.0 * ax.get_position().width * fig.get_figwidth() / np.ptp(ax.get_xlim())
+    unit = FORCE_WIDTH * 2.0 * packing.radii.mean() * points  # the width of <f_n>, in points
+    np.testing.assert_allclose(widths, unit * f[contact] / f.mean(), rtol=1e-12)
     assert f"N = 200" in fig.axes[0].get_title() and f"z = {net.z:.3f}" in fig.axes[0].get_title()
 
 
@@ -77,6 +80,13 @@ def test_a_grain_near_a_corner_gets_all_its_images():
     c2, g2 = grain_images(np.array([[0.2, 0.3]]), np.array([0.5]), sheared)
     assert len(c2) == 4 and {tuple(np.round(c - c2[0], 12)) for c in c2} == {
         (0.0, 0.0), (10.0, 0.0), (2.0, 10.0), (12.0, 10.0)}
+    # strongly sheared: the distance to the edge s_0 = 0 is s_0 / |row 0 of H^-1| (0.943 here),
+    # so a grain of radius 1 at s = (0.11, 0.5) crosses it and needs its image at s_0 + 1
+    strong = np.array([[10.0, 6.0], [0.0, 10.0]])
+    x = strong @ np.array([0.11, 0.5])
+    assert 0.11 / np.linalg.norm(np.linalg.inv(strong)[0]) < 1.0
+    c3, _ = grain_images(x[None, :], np.array([1.0]), strong)
+    assert len(c3) == 2 and np.allclose(c3[1] - c3[0], strong[:, 0])
 
 
 def test_mode_arrows_are_the_eigenvector_translations(packing):
