@@ -257,16 +257,26 @@ def test_every_seed_converges_at_the_lowest_pressures_n256(mu, p):
 
 
 def test_recipe_fricjam_1_is_fricjam_0_1s_protocol():
-    """Protocol 1 stays selectable by name and gives fricjam 0.1's packing bit for bit (the file
-    was written by fricjam 0.1, schema 1, so it also checks that old files load)."""
+    """Protocol 1 stays selectable by name and gives fricjam 0.1's packing (bit for bit on the
+    CPU that wrote it: the file was written by fricjam 0.1, schema 1, so it also checks that old
+    files load)."""
     from pathlib import Path
 
     old = fricjam.Packing.load(Path(__file__).parent / "data" / "fricjam0.1_n64_mu0.5_p0.001_s3.h5")
     assert old.version == "0.1.0" and old.convergence.stages == []
     new = fricjam.prepare(64, 0.5, 1e-3, seed=3, protocol=Protocol(recipe="fricjam-1"))
-    for name in fricjam.Packing.ARRAYS:
-        assert getattr(new, name).tobytes() == getattr(old, name).tobytes(), name
     assert new.convergence.steps == old.convergence.steps
+    assert new.convergence.corrections == old.convergence.corrections
+    if new != old:
+        # Bit for bit on a CPU like the one that wrote the file; on another one (AVX2 against
+        # AVX-512: NumPy's SIMD reductions and libm round their last bits differently) the same
+        # 27 500 steps end ~1e-9 <D> apart in positions (~1e-8 in angles), and a near-contact
+        # at that gap may open or close.
+        for name, tol in (("positions", 1e-8), ("cell", 1e-8), ("angles", 1e-7), ("stress", 1e-11)):
+            np.testing.assert_allclose(getattr(new, name), getattr(old, name), rtol=0, atol=tol)
+        a = {tuple(q): d for q, d in zip(new.contact_pairs.tolist(), new.overlap)}
+        b = {tuple(q): d for q, d in zip(old.contact_pairs.tolist(), old.overlap)}
+        assert all(a[q] < 1e-8 for q in set(a) - set(b)) and all(b[q] < 1e-8 for q in set(b) - set(a))
     assert sum(st["steps"] for st in new.convergence.stages) == new.convergence.steps
     assert new.protocol["version"] == 1 and new.protocol["protocol"]["c_dt"] == 0.15
     # and protocol 2 is another trajectory
