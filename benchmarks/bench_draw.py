@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Time to draw a packing picture (fricjam.draw.draw_packing) and write it as PNG, SVG and PDF.
+"""Time to draw a packing picture (fricjam.viz.draw.draw_packing) and write it as PNG, SVG and PDF.
 
     python benchmarks/bench_draw.py --file n10000.h5 n100000.h5 [--repeat 3] [--json FILE]
     python benchmarks/bench_draw.py --n 2000        # prepares the packing first
@@ -21,7 +21,7 @@ import matplotlib
 matplotlib.use("Agg")
 
 import fricjam  # noqa: E402
-from fricjam.draw import draw_packing, save_picture  # noqa: E402
+from fricjam.viz.draw import draw_packing, save_picture  # noqa: E402
 
 
 def main(argv=None):

@@ -26,7 +26,7 @@ import numpy as np
 import scipy.linalg as la
 
 import fricjam
-from fricjam.dynamical import dynamical_matrix
+from fricjam.analysis.dynamical import dynamical_matrix
 
 CACHE = Path.home() / ".cache" / "fricjam-bench" / "packings"
 
@@ -74,7 +74,7 @@ def main():
         row = {"engine": "fricjam", "benchmark": "modes", "N": n, "mu": args.mu, "p": args.p,
                "friction": args.friction, "n_dof": dm.n_dof, "nnz": int(d.nnz),
                "assembly": t_asm + t_d}
-        if args.k is None and dm.n_dof <= fricjam.modes.DENSE_MAX_DOF:
+        if args.k is None and dm.n_dof <= fricjam.analysis.modes.DENSE_MAX_DOF:
             row["modes"], m = best(lambda: fricjam.vibrational_modes(pk, friction=args.friction),
                                    args.repeat)
             dense = d.toarray()
@@ -90,7 +90,7 @@ def main():
             row["max_eig_diff"] = float(np.max(np.abs(np.sort(w) - m.eigenvalues)) / w.max())
             row["overhead_vs_lapack"] = row["modes"] / row["lapack_dsyevd"]
         else:
-            k = args.k or fricjam.modes.DEFAULT_K
+            k = args.k or fricjam.analysis.modes.DEFAULT_K
             row["k"] = k
             row["modes_sparse"], m = best(
                 lambda: fricjam.vibrational_modes(pk, friction=args.friction, k=k), args.repeat)

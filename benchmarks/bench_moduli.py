@@ -13,8 +13,9 @@ Example::
 import argparse
 import sys
 
-import fricjam
 from bench_modes import best, emit, packing
+
+import fricjam
 
 
 def main():

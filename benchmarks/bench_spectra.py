@@ -31,7 +31,7 @@ def one(method, path, moments, vectors):
     import numpy as np
 
     import fricjam
-    from fricjam.collapse import Spectrum, crossover_fit
+    from fricjam.analysis.collapse import Spectrum, crossover_fit
 
     pk = fricjam.load_packing(path)
     scale = pk.pressure ** (1 / 6)
@@ -90,7 +90,8 @@ def _maxrss_mb():
 
 def packing(n, mu, p, seed):
     sys.path.insert(0, str(HERE))
-    from bench_modes import CACHE, packing as cached
+    from bench_modes import CACHE
+    from bench_modes import packing as cached
 
     cached(n, mu, p, seed)
     return CACHE / f"n{n}_mu{mu:g}_p{p:g}_s{seed}.h5"

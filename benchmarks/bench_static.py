@@ -32,8 +32,9 @@ def _threads_from_argv():
 os.environ.setdefault("NUMBA_NUM_THREADS", _threads_from_argv())
 
 import fricjam  # noqa: E402
-from fricjam.integrate import MODE_MD, Control  # noqa: E402
-from fricjam.protocol import Protocol, _start  # noqa: E402
+from fricjam.dem.integrate import MODE_MD, Control  # noqa: E402
+from fricjam.dem.prepare import random_start
+from fricjam.dem.settings import Protocol
 
 
 def control(engine, dt, gamma, inflate_rate=0.0):
@@ -45,7 +46,7 @@ def control(engine, dt, gamma, inflate_rate=0.0):
 
 def prepare_static(n, seed, phi=0.85, dt=0.1, gamma=0.05, threads=1):
     """The static phi = 0.85 state, in units of the final mean diameter."""
-    e = _start(n, fricjam.ContactLaw(mu=0.5), Protocol(skin=0.2), seed, threads)
+    e = random_start(n, fricjam.ContactLaw(mu=0.5), Protocol(skin=0.2), seed, threads)
     phi0 = e.packing_fraction()
     steps = 20000
     # d ln s / dt, with dt in units of the current <D> (the kernel divides by s)

@@ -3,8 +3,8 @@
 import numpy as np
 
 import fricjam
-from fricjam import box
-from fricjam.integrate import MODE_MD, Control
+from fricjam.core import box
+from fricjam.dem.integrate import MODE_MD, Control
 
 
 def control(dt, gamma=0.0, mode=MODE_MD, skin=0.3):

@@ -1,13 +1,20 @@
 """The scaling claims: windows, weights, verdicts, fixed-exponent fits (issue 13)."""
 
-import math
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from fricjam.claims import CLAIMS, Window, evaluate, fit_claims, state_table, verdict, z_fits
-from fricjam.fits import fit_offset_power_law
+from fricjam.analysis.claims import (
+    CLAIMS,
+    Window,
+    evaluate,
+    fit_claims,
+    state_table,
+    verdict,
+    z_fits,
+)
+from fricjam.analysis.fits import fit_offset_power_law
 
 
 def synthetic_table(rng, delta_z, gk, z, pressures, mu="1", n=1000, reals=12, noise=0.03):

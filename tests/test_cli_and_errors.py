@@ -6,11 +6,10 @@ import math
 import h5py
 import numpy as np
 import pytest
+from helpers import slipping
 
 import fricjam
 from fricjam import cli
-
-from helpers import slipping
 
 
 def run(capsys, *argv):

@@ -4,11 +4,17 @@ import math
 
 import numpy as np
 import pytest
+from helpers import control, momentum_and_spin, pair
 from scipy.integrate import quad
 
 import fricjam
-from fricjam.contact import ContactLaw, hertz, hertz_energy, lever_arms, tangential_update
-from helpers import control, momentum_and_spin, pair
+from fricjam.core.contact import (
+    ContactLaw,
+    hertz,
+    hertz_energy,
+    lever_arms,
+    tangential_update,
+)
 
 
 def test_hertz_force_stiffness_energy():

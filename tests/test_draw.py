@@ -11,9 +11,18 @@ matplotlib.use("Agg")
 
 import fricjam  # noqa: E402
 from fricjam import cli  # noqa: E402
-from fricjam.draw import (FORCE_WIDTH, contact_segments, draw_mode, draw_packing, grain_images,  # noqa: E402
-                          mode_index, save_picture, scene_from_gsd, scene_of)
-from fricjam.network import contact_network  # noqa: E402
+from fricjam.core.network import contact_network  # noqa: E402
+from fricjam.viz.draw import (  # noqa: E402
+    FORCE_WIDTH,
+    contact_segments,
+    draw_mode,
+    draw_packing,
+    grain_images,
+    mode_index,
+    save_picture,
+    scene_from_gsd,
+    scene_of,
+)
 
 
 @pytest.fixture(scope="module")
@@ -64,7 +73,7 @@ def test_drawn_segments_are_the_force_bearing_network(packing):
     points = 72.0 * ax.get_position().width * fig.get_figwidth() / np.ptp(ax.get_xlim())
     unit = FORCE_WIDTH * 2.0 * packing.radii.mean() * points  # the width of <f_n>, in points
     np.testing.assert_allclose(widths, unit * f[contact] / f.mean(), rtol=1e-12)
-    assert f"N = 200" in fig.axes[0].get_title() and f"z = {net.z:.3f}" in fig.axes[0].get_title()
+    assert "N = 200" in fig.axes[0].get_title() and f"z = {net.z:.3f}" in fig.axes[0].get_title()
 
 
 def test_a_grain_near_a_corner_gets_all_its_images():

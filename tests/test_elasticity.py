@@ -5,14 +5,13 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from helpers import slipping, triangular_crystal
 
 import fricjam
-from fricjam import box
-from fricjam.elasticity import FloppyNetworkError, elastic_moduli
-from fricjam.protocol import Tolerances
-from fricjam.strain import strain_experiment
-
-from helpers import slipping, triangular_crystal
+from fricjam.analysis.elasticity import FloppyNetworkError, elastic_moduli
+from fricjam.analysis.strain import strain_experiment
+from fricjam.core import box
+from fricjam.dem.settings import Tolerances
 
 
 @pytest.fixture(scope="module")
@@ -104,7 +103,7 @@ def test_linear_response_agrees_with_the_strain_experiment(packings, mu, p):
 
 def smallest_gap(pk):
     """The smallest surface gap between two grains that do not touch [<D>]."""
-    from fricjam.neighbors import neighbor_pairs
+    from fricjam.dem.neighbors import neighbor_pairs
 
     pairs = neighbor_pairs(pk.positions, pk.radii, pk.cell, skin=0.05)
     s = (pk.positions[pairs[:, 1]] - pk.positions[pairs[:, 0]]) @ np.linalg.inv(pk.cell).T

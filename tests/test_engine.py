@@ -4,13 +4,16 @@ import math
 
 import numpy as np
 import pytest
+from helpers import control, pair
 
 import fricjam
-from fricjam import box
-from fricjam.integrate import MODE_MD
-from fricjam.neighbors import neighbor_pairs
-from fricjam.protocol import Protocol, _control, _start
-from helpers import control, pair
+from fricjam.core import box
+from fricjam.dem.engine import Engine
+from fricjam.dem.integrate import MODE_MD
+from fricjam.dem.neighbors import neighbor_pairs
+from fricjam.dem.prepare import random_start
+from fricjam.dem.protocol import _control
+from fricjam.dem.settings import Protocol
 
 
 def brute_pairs(pos, radii, cell, skin):
@@ -57,7 +60,7 @@ def test_small_box_uses_all_pairs():
 def frictional_compression(mu, steps=300, n=64, seed=2):
     """A frictional engine mid-inflation, advanced one step at a time (yields after each)."""
     pr = Protocol()
-    e = _start(n, fricjam.ContactLaw(mu=mu), pr, seed)
+    e = random_start(n, fricjam.ContactLaw(mu=mu), pr, seed)
     ctl = _control(e, pr, 1e-2, e.law, MODE_MD, True)
     e.run(12000, ctl)  # into the jammed, compressing regime
     for _ in range(steps):
@@ -188,7 +191,7 @@ def test_virial_pressure_is_minus_dU_dA(frictionless_packing):
 def test_history_survives_rebuilds(frictional_packing):
     """Rebuilding the Verlet list carries the tangential history of every contact."""
     pk = frictional_packing
-    e = pk.to_engine()
+    e = Engine.from_packing(pk)
     c = e.contacts()
     assert np.array_equal(c["pairs"], pk.contact_pairs)
     assert np.array_equal(c["f_t"], pk.f_t) and np.any(pk.f_t != 0)
@@ -201,7 +204,7 @@ def test_pair_list_overflow_is_recovered_bit_for_bit():
     pr = Protocol()
 
     def trajectory(capacity):
-        e = _start(64, fricjam.ContactLaw(mu=0.5), pr, 3)
+        e = random_start(64, fricjam.ContactLaw(mu=0.5), pr, 3)
         if capacity:
             e._allocate(e.n_pairs + capacity)  # almost no headroom
         start = e.pi.shape[0]

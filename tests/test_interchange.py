@@ -12,8 +12,15 @@ import pytest
 
 import fricjam
 from fricjam import cli
-from fricjam.interchange import read_lammps, read_xyz, write_gsd, write_lammps, write_xyz
-from fricjam.network import contact_network
+from fricjam.core.network import contact_network
+from fricjam.dem.engine import Engine
+from fricjam.io.interchange import (
+    read_lammps,
+    read_xyz,
+    write_gsd,
+    write_lammps,
+    write_xyz,
+)
 
 
 def test_xyz_round_trip_is_exact(tmp_path, frictional_packing):
@@ -57,7 +64,7 @@ def write_dumps(packing, prefix):
              f"0 {box[0, 0]:.17g}\n0 {box[1, 1]:.17g}\n-0.5 0.5\nITEM: ATOMS id radius x y"]
     atoms += [f"{i + 1} {r:.17g} {x:.17g} {y:.17g}" for i, (r, (x, y)) in
               enumerate(zip(packing.radii, packing.positions))]
-    c = packing.to_engine().contacts()
+    c = Engine.from_packing(packing).contacts()
     t = np.stack([-c["normal"][:, 1], c["normal"][:, 0]], axis=1)
     rows = []
     for k, ((i, j), fn, ft, tk) in enumerate(zip(c["pairs"], c["f_n"], c["f_t"], t)):
@@ -95,7 +102,7 @@ def test_lammps_data_file_matches_masses(tmp_path, frictional_packing):
     rows = np.array([ln.split() for ln in lines[start:start + frictional_packing.n]], dtype=float)
     d, rho = rows[:, 2], rows[:, 3]
     m = rho * math.pi / 6 * d**3  # LAMMPS atom_style sphere
-    np.testing.assert_allclose(m, fricjam.grains.masses(frictional_packing.radii)[0], rtol=1e-15)
+    np.testing.assert_allclose(m, fricjam.core.grains.masses(frictional_packing.radii)[0], rtol=1e-15)
     text = inp.read_text()
     assert "pair_coeff * * hertz/material 2.0 0 0.0 damping viscoelastic tangential mindlin_rescale/force NULL 0 0.3" in text
     with pytest.raises(ValueError, match="lever_arm 'overlap'"):
@@ -184,11 +191,11 @@ def test_lammps_tangential_forces_import_with_the_right_signs(tmp_path, friction
     subprocess.run([str(lmp), "-in", inp.name, "-log", "none", "-screen", "none"], cwd=tmp_path,
                    env=env, check=True, timeout=120)
     back = read_lammps(tmp_path / "x.atoms.dump", tmp_path / "x.pairs.dump", law=pk.law)
-    from fricjam.interchange import _read_dump
+    from fricjam.io.interchange import _read_dump
 
     _, names, rows = _read_dump(tmp_path / "x.atoms.dump", "atom")
     rows = rows[np.argsort(rows[:, 0])]
-    e = back.to_engine()
+    e = Engine.from_packing(back)
     e.evaluate()
     assert np.abs(back.f_t).max() > 1e-3 * back.f_n.mean()  # springs were loaded
     scale = np.abs(rows[:, [names.index("fx"), names.index("fy")]]).max()

@@ -9,11 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import control
 
 import fricjam
-from fricjam import box
-from fricjam.engine import Engine, NonFiniteError
-from helpers import control
+from fricjam.core import box
+from fricjam.dem.engine import Engine, NonFiniteError
 
 SRC = Path(fricjam.__file__).resolve().parent
 
@@ -29,7 +29,7 @@ def test_masses_follow_the_radius_scale(shape):
     law = fricjam.ContactLaw(mu=0.5)
     scaled = Engine(pos, r0, box.square(20.0), law, scale=s, shape=shape, velocities=vel)
     plain = Engine(pos, s * r0, box.square(20.0), law, shape=shape, velocities=vel)
-    m, inertia = fricjam.grains.masses(s * r0, shape)
+    m, inertia = fricjam.core.grains.masses(s * r0, shape)
     for e in (scaled, plain):
         assert e.masses == pytest.approx(m, rel=1e-14)
         assert e.inertia == pytest.approx(inertia, rel=1e-14)
@@ -57,9 +57,9 @@ def test_a_non_finite_force_stops_the_run_at_its_step():
 
 
 def test_prepare_reports_the_stage_of_a_non_finite_state(monkeypatch):
-    import fricjam.protocol as protocol
+    import fricjam.dem.prepare as prepare_module
 
-    monkeypatch.setattr(protocol, "_start", lambda n, law, *args: coincident_pair_at(n, law))
+    monkeypatch.setattr(prepare_module, "random_start", lambda n, law, *args: coincident_pair_at(n, law))
     with pytest.raises(NonFiniteError) as info:
         fricjam.prepare(30, 0.5, 1e-3, seed=0)
     assert info.value.stage == "inflate" and info.value.step >= 1
@@ -76,8 +76,8 @@ def coincident_pair_at(n, law):
 
 CACHE_PROBE = textwrap.dedent("""
     import numpy as np
-    from fricjam.contact import ContactLaw
-    from fricjam.forces import NO_STRAIN, contact_forces
+    from fricjam.core.contact import ContactLaw
+    from fricjam.core.forces import NO_STRAIN, contact_forces
     pos = np.array([[0.0, 0.0], [0.9, 0.0]])
     out = np.zeros((2, 2)), np.zeros(2), np.zeros(2)
     virial, _ = contact_forces(pos, np.zeros((2, 2)), np.zeros(2), NO_STRAIN, np.array([0.5, 0.5]),
@@ -104,7 +104,7 @@ def test_kernel_cache_sees_edits_of_the_contact_law(tmp_path):
 
     before = virial()
     assert virial() == before  # served from the cache
-    law = pkg / "contact.py"
+    law = pkg / "core" / "contact.py"
     text = law.read_text()
     assert text.count("return law.fn_coef * a * delta, law.kn_coef * a") == 1
     law.write_text(text.replace("return law.fn_coef * a * delta, law.kn_coef * a",
@@ -131,7 +131,7 @@ def test_packings_do_not_depend_on_the_thread_count(mu):
 @pytest.mark.slow
 def test_large_packing_uses_threads_and_matches_serial():
     """N = 6000 uses the threads by default; the packing equals the serial one bit for bit."""
-    from fricjam.engine import THREADED_MIN_N, default_threads
+    from fricjam.dem.engine import THREADED_MIN_N, default_threads
 
     n = 6000
     assert n >= THREADED_MIN_N and default_threads(n) >= 2

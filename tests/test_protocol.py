@@ -6,13 +6,15 @@ import numpy as np
 import pytest
 
 import fricjam
-from fricjam.protocol import Protocol, Tolerances, residuals
+from fricjam.dem.engine import Engine
+from fricjam.dem.protocol import residuals
+from fricjam.dem.settings import Protocol, Tolerances
 
 
 def check_criteria(pk):
     """Re-measure every stopping criterion on the stored packing itself."""
     tol = Tolerances()
-    e = pk.to_engine()
+    e = Engine.from_packing(pk)
     e.evaluate()
     res = residuals(e, pk.pressure_target, pk.law.frictional)
     assert res["pressure_error"] < tol.pressure
@@ -44,7 +46,7 @@ def test_converges_with_every_criterion(mu, n):
         assert np.all(pk.f_t == 0) and np.all(pk.angles == 0)
     # Maxwell counting: a rigid periodic network of N' grains needs N_c >= d (N' - 1) + 1 contact
     # constraints for translations (2 per grain) and, with friction, rotations (3 per grain)
-    from fricjam.network import rattlers
+    from fricjam.core.network import rattlers
     rat = rattlers(pk.n, pk.contact_pairs, pk.f_n, pk.law.frictional)
     live = ~rat[pk.contact_pairs].any(axis=1)
     z = 2 * live.sum() / (~rat).sum()
@@ -102,7 +104,7 @@ def test_options_bidisperse_discs_and_damped_relaxation():
 def test_continuing_a_packing_keeps_it_static(frictional_packing):
     """A stored packing, reloaded with its history, is still in force balance."""
     pk = frictional_packing
-    e = pk.to_engine()
+    e = Engine.from_packing(pk)
     from helpers import control
     e.run(200, control(0.02, gamma=0.1))
     assert np.array_equal(e.contacts()["pairs"], pk.contact_pairs)
@@ -139,7 +141,7 @@ def test_stage_records_add_up_to_the_steps():
 def overshooting_first_correction(monkeypatch):
     """Make the first pressure correction of a jammed packing deflate by five target overlaps
     (which unjams it); returns the list of ``jammed`` flags the corrections were called with."""
-    import fricjam.protocol as protocol
+    import fricjam.dem.protocol as protocol
 
     original = protocol.Preparation._next_log_scale
     calls, forced = [], []
@@ -182,7 +184,7 @@ def test_a_lost_network_is_reported_with_its_stage(monkeypatch):
 
 
 def test_an_interrupted_preparation_resumes_from_its_checkpoint(tmp_path, monkeypatch):
-    import fricjam.protocol as protocol
+    import fricjam.dem.protocol as protocol
 
     want = fricjam.prepare(128, 0.5, 1e-4, seed=4)
     path = tmp_path / "p.checkpoint"

@@ -6,9 +6,15 @@ import numpy as np
 import pytest
 
 from fricjam import cli
-from fricjam.fits import fit_offset_power_law, fit_power_law
-from fricjam.collapse import (Spectrum, UnresolvedStateError, _crossover, crossover_fit, omega_star,
-                              window_scan)
+from fricjam.analysis.collapse import (
+    Spectrum,
+    UnresolvedStateError,
+    _crossover,
+    crossover_fit,
+    omega_star,
+    window_scan,
+)
+from fricjam.analysis.fits import fit_offset_power_law, fit_power_law
 
 # synthetic spectra: I(w) = D w* (x - 1 + e^-x), x = w / w*, up to W_C (a plateau of the same
 # height D for every state, so the collapse is exact), the rest spread uniformly over [W_C, W_C + 2]
@@ -222,8 +228,8 @@ def test_power_law_bad_input():
 
 
 def test_omega_star_command(tmp_path, capsys, frictional_packing):
+    from fricjam.analysis.modes import Modes
     from fricjam.io import save_modes
-    from fricjam.modes import Modes
 
     rng = np.random.default_rng(12)
     files = []

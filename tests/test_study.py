@@ -13,9 +13,9 @@ import pytest
 
 import fricjam
 from fricjam import cli
-from fricjam.executors import LocalExecutor
-from fricjam.figures import FIGURES
-from fricjam.study import load_study, run_study, status
+from fricjam.studies.executors import LocalExecutor
+from fricjam.studies.study import load_study, run_study, status
+from fricjam.viz.figures import FIGURES
 
 TINY = {"name": "tiny", "n": 64, "mu": [0, "0+", 1], "pressure": [1e-3, 1e-2], "realizations": 2,
         "seed": 1}
@@ -40,7 +40,7 @@ def tiny(tmp_path_factory):
 
 
 def test_tiny_study_end_to_end(tiny, capsys):
-    from fricjam.results import collect
+    from fricjam.studies.results import collect
 
     res = collect(tiny)
     t = res.table
@@ -62,8 +62,8 @@ def test_tiny_study_end_to_end(tiny, capsys):
     assert (ds["n_packings"].values == 2).all()
     assert set(res.fits) >= {"z", "omega_star_vs_p", "G/K_vs_delta_z", "K/p^(1/3)", "left_out"}
     # force statistics: PDFs over the network contacts of each state's packings
-    from fricjam.network import contact_network
-    from fricjam.results import FORCE_BINS, MOBILIZATION_BINS
+    from fricjam.core.network import contact_network
+    from fricjam.studies.results import FORCE_BINS, MOBILIZATION_BINS
 
     rows = t[(t["mu"] == "1") & (t["pressure_target"] == 1e-3)]
     pks = [fricjam.load_packing(tiny / "packings" / f"{pid}.h5") for pid in rows["packing"]]
@@ -109,7 +109,7 @@ def test_rerun_skips_and_failures_are_reported(tiny, tmp_path, monkeypatch):
     assert run_study(load_study(TINY), tiny, progress=False) == 0  # all done: nothing runs
     assert marker.stat().st_mtime_ns == before
     # a task that raises is recorded (no marker) and retried by the next run
-    import fricjam.study as st
+    import fricjam.studies.study as st
 
     small = {**TINY, "mu": [1], "pressure": [1e-2], "realizations": 1}
     monkeypatch.setattr(st, "_run_task", lambda *a: (_ for _ in ()).throw(RuntimeError("boom")))
@@ -157,7 +157,7 @@ def test_killed_study_resumes_to_the_same_results(tmp_path, tiny):
 
 def test_dask_local_cluster_gives_identical_tables(tiny, tmp_path):
     distributed = pytest.importorskip("distributed")
-    from fricjam.executors import DaskExecutor
+    from fricjam.studies.executors import DaskExecutor
 
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as client:
@@ -214,8 +214,8 @@ def _toml(d):
 def test_a_changed_protocol_reruns_every_task(tmp_path, monkeypatch):
     """A resumed study never reuses packings of another recipe: the protocol version is part of
     every task's (and packing's) identity.  (In-process, so that the changed version is seen.)"""
-    import fricjam.protocol
-    from fricjam.study import pending, prepare_root, run_task
+    import fricjam.dem.protocol
+    from fricjam.studies.study import pending, prepare_root, run_task
 
     study = load_study({**TINY, "mu": [1], "pressure": [1e-2], "realizations": 2})
     prepare_root(study, tmp_path)
@@ -223,7 +223,7 @@ def test_a_changed_protocol_reruns_every_task(tmp_path, monkeypatch):
         assert run_task(t, tmp_path)["status"] == "ok"
     assert pending(study, tmp_path) == []
     old = {t.packing_id for t in study.tasks()}
-    monkeypatch.setattr(fricjam.protocol, "PROTOCOL_VERSION", fricjam.protocol.PROTOCOL_VERSION + 1)
+    monkeypatch.setattr(fricjam.dem.settings, "PROTOCOL_VERSION", fricjam.dem.settings.PROTOCOL_VERSION + 1)
     assert {t.packing_id for t in study.tasks()}.isdisjoint(old)
     assert len(pending(study, tmp_path)) == 2  # every task runs again ...
     for t in study.tasks():
@@ -234,7 +234,7 @@ def test_a_changed_protocol_reruns_every_task(tmp_path, monkeypatch):
 def test_fit_command(tiny, capsys):
     """``fricjam fit`` prints every claim with its window and verdict; an empty window is a clear
     error (exit 2) that names the window."""
-    from fricjam.claims import CLAIMS
+    from fricjam.analysis.claims import CLAIMS
 
     assert cli.main(["study", "collect", str(tiny)]) == 0
     capsys.readouterr()
@@ -257,7 +257,7 @@ def test_study_run_exits_5_when_a_task_fails(tmp_path, capsys):
     config = tmp_path / "small.toml"
     config.write_text(_toml(small))
     root = tmp_path / "run"
-    from fricjam.study import prepare_root
+    from fricjam.studies.study import prepare_root
 
     study = load_study(small)
     prepare_root(study, root)

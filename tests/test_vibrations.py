@@ -4,16 +4,16 @@ import math
 
 import numpy as np
 import pytest
+from helpers import control, packing_from_engine, slipping
 
 import fricjam
-from fricjam import box
-from fricjam.contact import H_A, H_XI, ContactLaw
-from fricjam.dos import density_of_states
-from fricjam.dynamical import VARIANTS, dynamical_matrix
-from fricjam.modes import mode_shape, vibrational_modes
-from fricjam.network import contact_network, sensitivity
-
-from helpers import control, packing_from_engine, slipping
+from fricjam.analysis.dos import density_of_states
+from fricjam.analysis.dynamical import VARIANTS, dynamical_matrix
+from fricjam.analysis.modes import mode_shape, vibrational_modes
+from fricjam.core import box
+from fricjam.core.contact import H_A, H_XI, ContactLaw
+from fricjam.core.network import contact_network, sensitivity
+from fricjam.dem.engine import Engine
 
 
 # -- helpers ----------------------------------------------------------------------------------
@@ -149,14 +149,14 @@ def fd_packing():
     the force, ~1e-16 / h, reaches the 1e-6 tolerance."""
     pk = fricjam.prepare(64, 0.3, 1e-3, seed=6)
     assert pk.converged
-    assert fd_step(pk.to_engine()) > 1e-8
+    assert fd_step(Engine.from_packing(pk)) > 1e-8
     return pk
 
 
 @pytest.mark.parametrize("rule", ["mindlin_rescale/force", "mindlin/force", "mindlin"])
 def test_full_matrix_is_the_jacobian_of_the_force_kernel(fd_packing, rule):
     pk = stick(fd_packing, rule)
-    engine = pk.to_engine()
+    engine = Engine.from_packing(pk)
     k_fd = finite_difference_stiffness(engine, 3, fd_step(engine))
     full = dynamical_matrix(pk, "full", f_tol=0, remove_rattlers=False).stiffness.toarray()
     assert rel(full, k_fd) < 1e-6
@@ -172,7 +172,7 @@ def test_jacobian_for_other_lever_arms_and_poisson_ratios(fd_packing, lever_arm,
 
     pk = stick(fd_packing, "mindlin/force")
     pk = pk.replace(law=replace(pk.law, lever_arm=lever_arm, poisson=poisson))
-    engine = pk.to_engine()
+    engine = Engine.from_packing(pk)
     k_fd = finite_difference_stiffness(engine, 3, fd_step(engine))
     full = dynamical_matrix(pk, "full", f_tol=0, remove_rattlers=False).stiffness.toarray()
     assert rel(full, k_fd) < 1e-6
@@ -184,7 +184,7 @@ def test_frictionless_matrix_is_the_jacobian_of_the_force_kernel(frictionless_pa
 
     pk = frictionless_packing
     law = pk.law if friction == "off" else replace(pk.law, mu=math.inf)
-    engine = pk.replace(law=law).to_engine()
+    engine = Engine.from_packing(pk.replace(law=law))
     k_fd = finite_difference_stiffness(engine, dof, fd_step(engine))
     for variant in ("leiden", "full"):  # identical without tangential forces
         dm = dynamical_matrix(pk, variant, friction, f_tol=0, remove_rattlers=False)
@@ -195,7 +195,7 @@ def test_frictionless_matrix_is_the_jacobian_of_the_force_kernel(frictionless_pa
 
 def test_translational_block_is_the_hessian_of_the_hertz_energy(frictionless_packing):
     pk = frictionless_packing
-    engine = pk.to_engine()
+    engine = Engine.from_packing(pk)
     x0 = engine.pos.copy()
 
     def energy(q):
@@ -281,7 +281,7 @@ def test_modes_oscillate_in_the_engine_at_their_frequency(frictional_packing):
     omega, e = modes.frequencies[k], modes.vectors[:, k].real
     dm = dynamical_matrix(pk, "full", f_tol=0, remove_rattlers=False)
     v = (e / np.sqrt(dm.mass)).reshape(-1, 3) * 1e-9 * omega  # q(t) = 1e-9 sin(omega t) M^-1/2 e
-    engine = pk.to_engine()
+    engine = Engine.from_packing(pk)
     engine.vel[:] = v[:, :2]
     engine.omega[:] = v[:, 2] / engine.radii
     dt = 2 * math.pi / omega / 200
@@ -392,7 +392,7 @@ def test_pooling_different_analyses_is_refused(frictional_packing, frictionless_
 
 
 def test_plot_dos_draws_each_state(frictional_packing, tmp_path):
-    from fricjam.plotting import plot_dos, save_figure
+    from fricjam.viz.plotting import plot_dos, save_figure
 
     d = density_of_states([vibrational_modes(frictional_packing)])
     ax = plot_dos([d, d], labels=["a", "b"])

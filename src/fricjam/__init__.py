@@ -15,29 +15,30 @@ Quick tour::
 
 import logging
 
-__version__ = "0.1.0"
-
-from .contact import ContactLaw  # noqa: E402
-from .engine import Engine  # noqa: E402
-from .dos import DensityOfStates, density_of_states  # noqa: E402
-from .dynamical import DynamicalMatrix, dynamical_matrix  # noqa: E402
-from .elasticity import FloppyNetworkError, Moduli, elastic_moduli  # noqa: E402
-from .fits import PowerLaw, fit_offset_power_law, fit_power_law  # noqa: E402
-from .interchange import read_lammps, read_xyz, write_gsd, write_lammps, write_xyz  # noqa: E402
-from .io import load_modes, load_packing, save_modes, save_packing  # noqa: E402
-from .modes import Modes, vibrational_modes  # noqa: E402
-from .network import Network, contact_network  # noqa: E402
-from .collapse import OmegaStar, Spectrum, omega_star, window_scan  # noqa: E402
-from .packing import Convergence, Packing  # noqa: E402
-from .protocol import Protocol, Tolerances, prepare  # noqa: E402
-from .strain import StrainResponse, strain_experiment  # noqa: E402
+from ._version import __version__
+from .analysis.collapse import OmegaStar, Spectrum, omega_star, window_scan
+from .analysis.dos import DensityOfStates, density_of_states
+from .analysis.dynamical import DynamicalMatrix, dynamical_matrix
+from .analysis.elasticity import FloppyNetworkError, Moduli, elastic_moduli
+from .analysis.fits import PowerLaw, fit_offset_power_law, fit_power_law
+from .analysis.modes import Modes, vibrational_modes
+from .analysis.strain import StrainResponse, strain_experiment
+from .core.contact import ContactLaw
+from .core.network import Network, contact_network
+from .core.packing import Convergence, Packing, load_packing, save_packing
+from .dem.engine import Engine
+from .dem.prepare import prepare
+from .dem.protocol import relax
+from .dem.settings import Protocol, Tolerances
+from .io.hdf5 import load_modes, save_modes
+from .io.interchange import read_lammps, read_xyz, write_gsd, write_lammps, write_xyz
 
 __all__ = ["ContactLaw", "Convergence", "DensityOfStates", "DynamicalMatrix", "Engine",
            "FloppyNetworkError", "Modes", "Moduli", "Network", "OmegaStar", "Packing", "PowerLaw",
            "Protocol", "Spectrum", "StrainResponse", "Tolerances", "contact_network",
            "density_of_states", "dynamical_matrix", "elastic_moduli", "fit_offset_power_law",
            "fit_power_law", "load_modes", "load_packing", "omega_star", "prepare", "read_lammps",
-           "read_xyz", "save_modes", "save_packing", "strain_experiment", "vibrational_modes",
+           "read_xyz", "relax", "save_modes", "save_packing", "strain_experiment", "vibrational_modes",
            "window_scan", "write_gsd", "write_lammps", "write_xyz", "__version__"]
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())

@@ -5,7 +5,7 @@ so the options are uniform:
 
 * float64 throughout, no ``fastmath`` (it folds ``isnan`` away, numba#2919);
 * serial kernels by default, bit-reproducible; the threaded kernels (:data:`njit_parallel`) are
-  written so that their results do not depend on the thread count (see :mod:`fricjam.forces`);
+  written so that their results do not depend on the thread count (see :mod:`fricjam.core.forces`);
 * on-disk caching on by default, so the compile cost is paid once per machine.
   ``FRICJAM_NUMBA_CACHE=0`` switches it off (e.g. on read-only installs).
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from ._version import __version__
 
 
 def _mu(text):
@@ -88,10 +88,11 @@ class Progress:
 
 
 def _cmd_pack(args):
-    from . import checkpoint
-    from .contact import ContactLaw
-    from .engine import NonFiniteError, check_threads
-    from .protocol import Protocol, Tolerances, prepare, validate
+    from .core.contact import ContactLaw
+    from .dem import checkpoint
+    from .dem.engine import NonFiniteError, check_threads
+    from .dem.prepare import prepare
+    from .dem.settings import Protocol, Tolerances, validate
 
     law = ContactLaw(mu=args.mu, tangential=args.tangential, lever_arm=args.lever_arm)
     protocol = Protocol(distribution=args.distribution, shape=args.shape, relax=args.relax,
@@ -102,7 +103,7 @@ def _cmd_pack(args):
         args.no_checkpoint = True  # checkpoints are protocol 2's, and lose a trajectory's frames
     traj = [None] * len(args.pressure)
     if args.trajectory:
-        from .trajectory import check_trajectory
+        from .dem.trajectory import check_trajectory
 
         base = check_trajectory(args.trajectory, args.every)[0]
         traj = [base] if len(args.pressure) == 1 else [
@@ -181,8 +182,8 @@ def _stage_table(stages):
 
 
 def _cmd_info(args):
-    from .io import load_packing
-    from .network import sensitivity
+    from .core.network import sensitivity
+    from .core.packing import load_packing
 
     rows = []
     for f in args.files:
@@ -220,8 +221,10 @@ def _load_inputs(files, args):
 
     Returns a list of (path, Packing or None, list of Modes or None).
     """
-    from .dynamical import check_converged, check_options
-    from .io import FORMAT, MODES_FORMAT, file_format, load_modes, load_packing
+    from .analysis.dynamical import check_converged, check_options
+    from .core.packing import FORMAT, load_packing
+    from .core.store import file_format
+    from .io.hdf5 import MODES_FORMAT, load_modes
 
     check_options(args.variant, args.friction, args.mobilized)
     inputs = []
@@ -240,7 +243,7 @@ def _load_inputs(files, args):
 
 def _compute_modes(inputs, args):
     """Modes of every input, with a log line per packing on stderr."""
-    from .modes import vibrational_modes
+    from .analysis.modes import vibrational_modes
 
     todo = sum(pk is not None for _, pk, _ in inputs)
     out, done = [], 0
@@ -269,7 +272,8 @@ def _num(value):
 
 
 def _cmd_modes(args):
-    from .io import check_output_dir, save_modes
+    from .core.store import check_output_dir
+    from .io.hdf5 import save_modes
 
     inputs = _load_inputs(args.files, args)
     if args.out:
@@ -299,9 +303,9 @@ def _cmd_modes(args):
 
 
 def _cmd_dos(args):
-    from .dos import density_of_states
-    from .io import check_output_dir
-    from .plotting import plot_dos, save_figure
+    from .analysis.dos import density_of_states
+    from .core.store import check_output_dir
+    from .viz.plotting import plot_dos, save_figure
 
     args.accept_modes = True
     inputs = _load_inputs(args.files, args)
@@ -337,7 +341,7 @@ def _cmd_dos(args):
 
 
 def _cmd_moduli(args):
-    from .elasticity import FloppyNetworkError, elastic_moduli
+    from .analysis.elasticity import FloppyNetworkError, elastic_moduli
 
     inputs = _load_inputs(args.files, args)
     rows = []
@@ -369,9 +373,9 @@ def _cmd_moduli(args):
 
 
 def _cmd_strain(args):
-    from .elasticity import FloppyNetworkError, elastic_moduli
-    from .io import load_packing
-    from .strain import strain_experiment
+    from .analysis.elasticity import FloppyNetworkError, elastic_moduli
+    from .analysis.strain import strain_experiment
+    from .core.packing import load_packing
 
     pk = load_packing(args.file)
     progress = None if args.quiet else Progress(label="strain ")
@@ -426,10 +430,15 @@ def _group_modes(modes):
 
 
 def _cmd_omega_star(args):
-    from .dos import density_of_states
-    from .io import check_output_dir
-    from .collapse import Spectrum, UnresolvedStateError, omega_star, window_scan
-    from .plotting import plot_collapse, plot_window_scan, save_figure
+    from .analysis.collapse import (
+        Spectrum,
+        UnresolvedStateError,
+        omega_star,
+        window_scan,
+    )
+    from .analysis.dos import density_of_states
+    from .core.store import check_output_dir
+    from .viz.plotting import plot_collapse, plot_window_scan, save_figure
 
     args.accept_modes = True
     inputs = _load_inputs(args.files, args)
@@ -482,8 +491,8 @@ def _cmd_omega_star(args):
 
 
 def _cmd_study_run(args):
-    from .executors import DaskExecutor, LocalExecutor
-    from .study import load_study, run_study
+    from .studies.executors import DaskExecutor, LocalExecutor
+    from .studies.study import load_study, run_study
 
     if (args.config is None) == (args.preset is None):
         raise ValueError("give a study file or --preset (quick, paper), not both or neither")
@@ -497,7 +506,7 @@ def _cmd_study_run(args):
     t0 = time.perf_counter()
     ran = run_study(study, root, executor, progress=not args.quiet)
     wall = time.perf_counter() - t0
-    from .study import status
+    from .studies.study import status
 
     failed = [f for f in status(root)["failures"] if f["status"] == "error"]
     out = {"study": study.name, "root": str(root), "tasks": total, "ran": ran, "wall": wall,
@@ -506,9 +515,9 @@ def _cmd_study_run(args):
         print(f"all {total} tasks failed; see 'fricjam study status {root}'", file=sys.stderr)
         return 5
     if not args.no_report:
-        from .figures import make_figures
-        from .report import write_report
-        from .results import collect
+        from .studies.results import collect
+        from .viz.figures import make_figures
+        from .viz.report import write_report
 
         res = collect(root)
         make_figures(res)
@@ -528,8 +537,8 @@ def _cmd_study_run(args):
 
 
 def _cmd_fit(args):
-    from .claims import CLAIMS, fit_claims
-    from .results import load_results
+    from .analysis.claims import CLAIMS, fit_claims
+    from .studies.results import load_results
 
     res = load_results(args.root)
     fits = fit_claims(res.table, res.omega_star, args.delta_z_max, args.p_min, args.p_max)
@@ -566,7 +575,7 @@ def _cmd_fit(args):
 
 
 def _cmd_study_status(args):
-    from .study import status
+    from .studies.study import status
 
     s = status(args.root)
     if args.json:
@@ -584,7 +593,7 @@ def _cmd_study_status(args):
 
 
 def _cmd_study_collect(args):
-    from .results import collect
+    from .studies.results import collect
 
     res = collect(args.root)
     out = {"root": str(res.root), "packings": len(res.table), "states": len(res.omega_star),
@@ -600,7 +609,7 @@ def _cmd_study_collect(args):
 
 
 def _cmd_figures(args):
-    from .figures import make_figures
+    from .viz.figures import make_figures
 
     paths = make_figures(args.root, args.out)
     print(f"wrote {len(paths)} files to {paths[0].parent}/")
@@ -608,15 +617,16 @@ def _cmd_figures(args):
 
 
 def _cmd_report(args):
-    from .report import write_report
+    from .viz.report import write_report
 
     print(f"wrote {write_report(args.root, args.out)}")
     return 0
 
 
 def _cmd_export(args):
-    from .interchange import write_gsd, write_lammps, write_xyz
-    from .io import check_output_dir, load_packing
+    from .core.packing import load_packing
+    from .core.store import check_output_dir
+    from .io.interchange import write_gsd, write_lammps, write_xyz
 
     pk = load_packing(args.file)
     stem = str(Path(args.file).with_suffix(""))  # names may contain dots (n64_mu0.3_...)
@@ -634,8 +644,15 @@ def _cmd_export(args):
 
 
 def _cmd_draw(args):
-    from .draw import draw_mode, draw_packing, draw_scene, save_picture, scene_from_gsd
-    from .io import check_output_dir, load_packing
+    from .core.packing import load_packing
+    from .core.store import check_output_dir
+    from .viz.draw import (
+        draw_mode,
+        draw_packing,
+        draw_scene,
+        save_picture,
+        scene_from_gsd,
+    )
 
     src = Path(args.file)
     out = Path(args.out) if args.out else src.with_suffix(".png")
@@ -667,9 +684,9 @@ def _cmd_draw(args):
 
 
 def _cmd_import(args):
-    from .contact import ContactLaw
-    from .interchange import packing_from_geometry, read_lammps, read_xyz
-    from .io import check_output_dir
+    from .core.contact import ContactLaw
+    from .core.store import check_output_dir
+    from .io.interchange import packing_from_geometry, read_lammps, read_xyz
 
     if (args.xyz is None) == (args.lammps is None):
         raise ValueError("give --xyz FILE or --lammps ATOMS PAIRS")
@@ -689,9 +706,9 @@ def _cmd_import(args):
 
 
 def _add_analysis_options(parser, modes=True):
-    from .dynamical import MOBILIZED, VARIANTS
-    from .modes import AUTO_DENSE_MAX_DOF, DEFAULT_K, DENSE_MAX_DOF, METHODS
-    from .network import FRICTION_MODES
+    from .analysis.dynamical import MOBILIZED, VARIANTS
+    from .analysis.modes import AUTO_DENSE_MAX_DOF, DEFAULT_K, DENSE_MAX_DOF, METHODS
+    from .core.network import FRICTION_MODES
 
     parser.add_argument("--variant", choices=VARIANTS, default="leiden",
                         help="matrix terms: leiden (k_n, k_t, -f_n/r; default), full (adds the "
@@ -727,10 +744,10 @@ def _add_analysis_options(parser, modes=True):
 
 
 def build_parser():
-    from .contact import LEVER_ARMS, TANGENTIAL
-    from .grains import DISTRIBUTIONS, INERTIA_FACTOR
-    from .protocol import RECIPES, RELAX_METHODS
-    from .study import PRESETS
+    from .core.contact import LEVER_ARMS, TANGENTIAL
+    from .core.grains import DISTRIBUTIONS, INERTIA_FACTOR
+    from .dem.settings import RECIPES, RELAX_METHODS
+    from .studies.study import PRESETS
 
     p = argparse.ArgumentParser(prog="fricjam", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"fricjam {__version__}")
@@ -847,7 +864,7 @@ def build_parser():
     om.set_defaults(func=_cmd_omega_star)
 
     sd = sub.add_parser("study", help="sweeps over mu, p and realizations",
-                        description="Run, inspect and collect studies (see fricjam.study).")
+                        description="Run, inspect and collect studies (see fricjam.studies.study).")
     ssub = sd.add_subparsers(dest="study_command", required=True)
     sr = ssub.add_parser("run", help="run (or resume) a study",
                          description="Prepare and analyse every packing of a study (skipping "
@@ -903,7 +920,7 @@ def build_parser():
     dr.add_argument("file", help="packing HDF5 file, or a GSD trajectory (.gsd)")
     dr.add_argument("--out", default=None, help="FILE.png, .svg or .pdf (default: the input "
                     "name with .png)")
-    from .draw import COLORS
+    from .viz.draw import COLORS
 
     dr.add_argument("--color", choices=COLORS, default="rattler",
                     help="grain colour: rattler (plain, rattlers open; default), z (contacts per "
@@ -914,8 +931,8 @@ def build_parser():
     dr.add_argument("--mode", type=int, default=None, metavar="K",
                     help="draw eigenmode K (ascending frequency from 0, zero modes included)")
     dr.add_argument("--lowest", action="store_true", help="draw the lowest non-zero mode")
-    from .dynamical import MOBILIZED, VARIANTS
-    from .network import FRICTION_MODES
+    from .analysis.dynamical import MOBILIZED, VARIANTS
+    from .core.network import FRICTION_MODES
 
     dr.add_argument("--variant", choices=VARIANTS, default="leiden", help="matrix terms (modes)")
     dr.add_argument("--friction", choices=FRICTION_MODES, default="packing",

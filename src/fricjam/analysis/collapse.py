@@ -1,0 +1,733 @@
+"""The crossover frequency omega* from the collapse of the integrated DOS (``physics.md`` 5).
+
+Near isostaticity the integrated DOS of a state is ``I(omega) = D_pl omega* Phi(omega / omega*)``
+(Debye-like ``I ~ omega^2`` below omega*, the plateau ``I ~ D_pl omega`` above), so on log-log
+axes the curves of different states differ by a shift along the diagonal by ``ln omega*``.  For
+each state k, ``a_k = ln omega*_k`` minimises
+
+    E_k(a) = mean over 50 points ln x in [ln x1, ln x2] of
+             [ ln(I_k(x e^a) / e^a) - ln(I_r(x omega*_r) / omega*_r) - b ]^2
+
+against a reference state r, with the overlap window ``[x1, x2] = [1, 3]`` in ``x = omega / omega*``
+(the window moves with the trial ``a`` inside the objective, so one minimisation per state is
+self-consistent).  ``b = 0`` unless ``offset=True`` (a free vertical shift when plateau heights
+differ, e.g. between friction coefficients).  With ``window_units="frequency"`` the window is
+fixed in the (scaled) frequency instead, ``omega in [x1, x2]`` for every state (the other reading
+of the seed paper's recipe).  The minimum is found on a coarse scan of ``a`` refined by bounded
+Brent.  ``I`` is the exact step ECDF of the pooled modes tabulated on a fine log grid (4000 points)
+and interpolated linearly in (ln omega, ln I), monotone and, at these mode densities,
+indistinguishable from PCHIP; a user-given curve is tabulated the same way (log-log).
+
+Absolute scale (``scale``): omega* is defined up to one overall constant.  By default omega*_r of
+the reference is the ``omega*`` of a fit of its I to ``D_pl omega* [x - 1 + exp(-x)]``
+(:func:`crossover_fit`: least squares in ln I weighted by the ECDF's inverse variance
+I N / (1 - I), on the modes with I <= 0.5); ``"half-plateau"`` takes the frequency below which D
+stays under half the fitted plateau (ln 2 omega* for the crossover form); a number fixes
+omega*_r.  The reference is by default the state with the best-resolved shoulder: among the
+states whose crossover fit lies inside their data and whose window ends in the lower half of
+their modes (I(x2 omega*) <= 1/2, below the non-universal band at high frequency), the one with
+the most modes below omega*.  Each state's ``a`` is searched over every value that keeps its
+window inside its data (coarse scan, then bounded Brent), so a poor initial estimate cannot
+trap it.
+
+Errors, for each state:
+
+* ``bootstrap``: the packings of every state are resampled with replacement (200 times by
+  default; states given as a curve or by one packing stay fixed) and everything is refitted,
+  reference scale included; ``ratio_error`` is the bootstrap error of omega*_k / omega*_r;
+* ``systematic``: the largest change of omega*_k / omega*_r (times omega*_k) when the window is
+  scaled to [0.7 x1, 2/3 x2] or [1.5 x1, 4/3 x2] ([0.7, 2] and [1.5, 4] for the default) or the
+  reference is the second-best state; per state, over the variants that resolve it;
+* ``error`` combines ``bootstrap`` and ``systematic`` in quadrature; ``fit_error`` combines
+  ``ratio_error`` and ``systematic``, without the scale noise common to all states (what power-law
+  fits across states should use);
+* ``curvature``: the change of ln omega* that doubles E_k at its minimum, as a check.
+
+The statistical error is about 1.2 / sqrt(N(omega < omega*)) in ln omega* (the pooled count
+below the window enters I directly): a 2% error needs ~4000 pooled modes below omega*, 1%
+~15000.  A state needs at least :data:`MIN_MODES` = 50 (~17%) to be fitted at all.
+Alternative definitions are reported beside: the crossover fit, the half-plateau frequency and
+the frequency where I reaches a small level (default 0.01).
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from .dos import DensityOfStates, KPMDensity
+from .kpm import RESOLUTION_FRACTION, KPMSpectrum
+
+WINDOW = (1.0, 3.0)
+#: the systematic windows, as factors of the window's edges
+SYSTEMATIC_SCALES = ((0.7, 2.0 / 3.0), (1.5, 4.0 / 3.0))
+#: fewest pooled modes a state must have below the lower window edge (~17% statistical error)
+MIN_MODES = 50
+#: crossover fits use the modes with I <= this (the plateau of frictional spectra reaches I ~ 0.5)
+CROSSOVER_MAX = 0.5
+WINDOW_UNITS = ("x", "frequency")
+_GRID = 4000
+_POINTS = 50
+_SPAN = 3.0  # search range of a around its initial estimate
+
+
+class UnresolvedStateError(ValueError):
+    """A state's spectrum does not resolve its window (too few modes, or outside its data)."""
+
+    def __init__(self, label, message):
+        super().__init__(message)
+        self.label = label
+
+
+class Spectrum:
+    """The integrated DOS of one state, tabulated for fitting, with its realizations.
+
+    Build it with :meth:`from_dos`, :meth:`from_frequencies` or :meth:`from_curve`.
+
+    Attributes
+    ----------
+    ln_grid : ndarray, shape (G,)
+        ln omega of the table.
+    counts : ndarray, shape (P, G)
+        Per realization, the number of modes at or below each grid frequency (a curve: I, P = 1).
+    n_modes : ndarray, shape (P,)
+        Normalization of each realization.
+    top : float
+        I is exact up to this frequency.
+    label : str
+    resamplable : bool
+        True if there are realizations to bootstrap (a frequency list of more than one packing).
+    """
+
+    def __init__(self, ln_grid, counts, n_modes, top, label="", curve=False, bottom=0.0):
+        self.ln_grid, self.counts = ln_grid, counts
+        self.n_modes = np.asarray(n_modes, dtype=float)
+        self.top, self.label, self.curve = float(top), str(label), curve
+        self.bottom = float(bottom)
+
+    @property
+    def n_realizations(self):
+        return len(self.n_modes)
+
+    @property
+    def resamplable(self):
+        return not self.curve and self.n_realizations > 1
+
+    @classmethod
+    def from_frequencies(cls, realizations, n_modes=None, label="", top=math.inf):
+        """From per-packing frequency arrays (translations removed; unstable modes as negative
+        frequencies count as below every frequency); ``n_modes`` per packing defaults to the
+        number of frequencies (complete spectra)."""
+        parts = [np.sort(np.asarray(w, dtype=np.float64)) for w in realizations]
+        if not parts or any(p.ndim != 1 or len(p) == 0 for p in parts):
+            raise ValueError(f"state {label!r}: needs at least one non-empty array of frequencies")
+        if not all(np.all(np.isfinite(p)) for p in parts):
+            raise ValueError(f"state {label!r}: frequencies must be finite")
+        n = [len(p) for p in parts] if n_modes is None else [float(v) for v in n_modes]
+        if len(n) != len(parts):
+            raise ValueError(f"state {label!r}: n_modes has {len(n)} entries for {len(parts)} realizations")
+        if any(v < len(p) for v, p in zip(n, parts)):
+            raise ValueError(f"state {label!r}: n_modes must be at least the number of frequencies")
+        positive = np.concatenate([p[p > 0] for p in parts])
+        if len(positive) < MIN_MODES:
+            raise UnresolvedStateError(label, f"state {label!r} has {len(positive)} positive "
+                                       f"frequencies; at least {MIN_MODES} are needed")
+        hi = positive.max() if math.isinf(top) else top
+        lo = max(positive.min(), 1e-8 * hi)
+        ln_grid = np.linspace(math.log(lo) - 0.05, math.log(hi), _GRID)
+        counts = np.stack([np.searchsorted(p, np.exp(ln_grid), side="right") for p in parts])
+        return cls(ln_grid, counts.astype(float), n, hi, label)
+
+    @classmethod
+    def from_dos(cls, dos, label=None):
+        """From a :class:`fricjam.analysis.dos.DensityOfStates` or a :class:`fricjam.analysis.kpm.KPMDensity`,
+        keeping its packings for the bootstrap."""
+        if label is None:
+            label = f"mu={dos.meta.get('mu')}, p={np.mean(dos.meta.get('pressure', [np.nan])):.3g}"
+        if getattr(dos, "method", None) == "kpm":
+            return cls.from_kpm(dos, label)
+        parts = dos.realizations or ((dos.omega, dos.n_modes, dos.omega_max),)
+        return cls.from_frequencies([p[0] for p in parts], [p[1] for p in parts], label,
+                                    top=min(p[2] for p in parts))
+
+    @classmethod
+    def from_kpm(cls, kdos, label=""):
+        """From a :class:`fricjam.analysis.kpm.KPMDensity`: each packing's smooth I(omega) as fractional
+        mode counts on the grid (so the bootstrap resamples packings), resolved from
+        :attr:`~fricjam.analysis.kpm.KPMDensity.bottom` (a window below it is not fitted) to the top of its
+        range."""
+        lo, hi = kdos.bottom, kdos.omega_max
+        if not 0 < lo < hi:
+            raise UnresolvedStateError(label, f"state {label!r}: the KPM spectrum resolves no "
+                                       f"frequency (kernel width {kdos.resolution(0.0):.4g} at "
+                                       "low frequency); use more moments")
+        ln_grid = np.linspace(math.log(lo) - 0.05, math.log(hi), _GRID)
+        counts, _ = kdos.per_packing(np.exp(ln_grid))
+        n = [s.n_dof - 2 for s in kdos.spectra]
+        counts = np.maximum.accumulate(np.clip(counts, 0.0, None), axis=1)
+        if float(np.interp(math.log(hi), ln_grid, counts.sum(axis=0))) < MIN_MODES:
+            raise UnresolvedStateError(label, f"state {label!r} has fewer than {MIN_MODES} modes "
+                                       "in its resolved range")
+        return cls(ln_grid, counts, n, hi, label, bottom=lo)
+
+    @classmethod
+    def from_curve(cls, omega, idos, label=""):
+        """From samples of an integrated DOS I(omega): ascending omega > 0, I non-decreasing in
+        (0, 1], tabulated log-log."""
+        omega, idos = np.asarray(omega, dtype=float), np.asarray(idos, dtype=float)
+        if omega.ndim != 1 or omega.shape != idos.shape or len(omega) < 4:
+            raise ValueError(f"state {label!r}: omega and I must be 1-D of equal length >= 4")
+        if not (np.all(np.isfinite(omega)) and np.all(np.isfinite(idos))):
+            raise ValueError(f"state {label!r}: omega and I must be finite")
+        if np.any(omega <= 0) or np.any(np.diff(omega) <= 0) or np.any(np.diff(idos) < 0) \
+                or idos[0] <= 0 or idos[-1] > 1:
+            raise ValueError(f"state {label!r}: omega must be positive and increasing and I "
+                             "non-decreasing in (0, 1]")
+        ln_grid = np.linspace(math.log(omega[0]), math.log(omega[-1]), _GRID)
+        table = np.exp(np.interp(ln_grid, np.log(omega), np.log(idos)))
+        return cls(ln_grid, table[None], [1.0], omega[-1], label, curve=True)
+
+    def _weights(self, weights):
+        return np.ones(self.n_realizations) if weights is None else weights
+
+    def idos(self, weights=None):
+        """I on the grid, for realization weights (multiplicities) or all realizations once."""
+        w = self._weights(weights)
+        return (w @ self.counts) / (w @ self.n_modes)
+
+    def log_idos(self, weights=None):
+        """ln I on the grid, floored at half a mode (half the smallest I of a curve)."""
+        i = self.idos(weights)
+        floor = 0.5 * i[i > 0].min() if self.curve else 0.5 / (self._weights(weights) @ self.n_modes)
+        return np.log(np.maximum(i, floor))
+
+    def modes_below(self, omega, weights=None):
+        """Pooled number of modes at or below ``omega`` (a curve: inf inside its range)."""
+        if self.curve:
+            return math.inf if math.log(omega) >= self.ln_grid[0] else 0.0
+        return float(np.interp(math.log(omega), self.ln_grid, self._weights(weights) @ self.counts))
+
+
+def _crossover(x):
+    """x - 1 + exp(-x), by its series below 1e-3 where the difference cancels."""
+    x = np.asarray(x, dtype=float)
+    out = np.empty_like(x)
+    small = x < 1e-3
+    xs, xl = x[small], x[~small]
+    out[small] = xs * xs * (0.5 - xs * (1.0 / 6.0 - xs / 24.0))
+    out[~small] = xl + np.expm1(-xl)
+    return out
+
+
+def _minimise(error, lo, hi, points, edge=None):
+    """Global minimum of a 1-D function on [lo, hi]: a coarse scan, then bounded Brent around
+    the best point.  With ``edge`` (a list), appends whether the minimum sits on a bound."""
+    trial = np.linspace(lo, hi, points)
+    best = trial[int(np.argmin([error(a) for a in trial]))]
+    step = trial[1] - trial[0]
+    a = float(minimize_scalar(error, bounds=(max(best - step, lo), min(best + step, hi)),
+                              method="bounded", options={"xatol": 1e-8}).x)
+    if edge is not None:
+        edge.append(min(a - lo, hi - a) < 1e-3 * step)
+    return a
+
+
+def crossover_fit(spectrum, weights=None, max_idos=CROSSOVER_MAX):
+    """Fit I = D_pl omega* [x - 1 + exp(-x)], x = omega / omega*, to the modes with I <= max_idos
+    (least squares in ln I, weighted by I N / (1 - I); for each trial omega* the best ln D_pl is
+    the weighted mean residual).
+
+    Returns
+    -------
+    omega_star, plateau : float
+    """
+    ln_i = spectrum.log_idos(weights)
+    i = np.exp(ln_i)
+    low = 1e-12 if spectrum.curve else MIN_MODES / (spectrum._weights(weights) @ spectrum.n_modes)
+    use = (i >= low) & (i <= max_idos) & (spectrum.ln_grid <= math.log(spectrum.top))
+    n = math.inf if spectrum.curve else spectrum._weights(weights) @ spectrum.n_modes
+    if use.sum() < 10 or (np.ptp(i[use]) * n < MIN_MODES if use.any() else True):
+        raise UnresolvedStateError(spectrum.label, f"state {spectrum.label!r}: too few modes with "
+                                   f"I <= {max_idos} for a crossover fit")
+    lw, li = spectrum.ln_grid[use], ln_i[use]
+    # weights 1 / var(ln I) of an ECDF: the few-mode tail must not dominate
+    wt = np.ones(len(lw)) if spectrum.curve else i[use] / (1.0 - i[use])
+    wt = wt / wt.sum()
+
+    def residual(ln_w):
+        r = li - ln_w - np.log(_crossover(np.exp(lw - ln_w)))
+        return r, wt @ r
+
+    def error(ln_w):
+        r, mean = residual(ln_w)
+        return float(wt @ ((r - mean) ** 2))
+
+    ln_w = _minimise(error, lw[0] - 2.0, lw[-1] + 2.0, 41)
+    return math.exp(ln_w), math.exp(float(residual(ln_w)[1]))
+
+
+def _interior(spectrum, omega_star, max_idos=CROSSOVER_MAX):
+    """True if a crossover fit's omega* lies inside the frequencies it was fitted on."""
+    i = spectrum.idos()
+    inside = spectrum.ln_grid[(i > 0) & (i <= max_idos)]
+    return len(inside) > 0 and inside[0] < math.log(omega_star) < inside[-1]
+
+
+def half_plateau(spectrum, plateau, omega_star=None, weights=None, width=0.1, min_modes=400):
+    """The frequency below which D stays under half the plateau: the last upward crossing of
+    D_pl / 2 below ``3 omega*`` (the crossover fit's by default), so that noise among the lowest
+    modes does not decide it.  D is a centred difference of I over at least +-``width`` in
+    ln omega, widened until the difference spans ``min_modes`` pooled modes (~5% noise)."""
+    i = spectrum.idos(weights)
+    lg = spectrum.ln_grid
+    step = lg[1] - lg[0]
+    n = math.inf if spectrum.curve else spectrum._weights(weights) @ spectrum.n_modes
+    if omega_star is None:
+        omega_star = crossover_fit(spectrum, weights)[0]
+    k0 = max(int(round(width / step)), 1)
+    centres, values = [], []
+    for c in range(k0, len(lg) - k0):
+        if lg[c] > math.log(3 * omega_star):
+            break
+        k = k0
+        while (i[min(c + k, len(lg) - 1)] - i[max(c - k, 0)]) * n < min_modes and k < c and c + k < len(lg) - 1:
+            k = int(k * 1.25) + 1
+        lo, hi = max(c - k, 0), min(c + k, len(lg) - 1)
+        centres.append(lg[c])
+        values.append((i[hi] - i[lo]) / (math.exp(lg[hi]) - math.exp(lg[lo])))
+    values = np.array(values)
+    below = np.nonzero(values < 0.5 * plateau)[0]
+    if not len(below) or below[-1] + 1 >= len(values):
+        raise ValueError(f"state {spectrum.label!r}: D does not cross half its plateau inside the data")
+    return float(math.exp(centres[below[-1] + 1]))
+
+
+def idos_level(spectrum, level=0.01, weights=None):
+    """Frequency where I first reaches ``level``."""
+    i = spectrum.idos(weights)
+    j = np.searchsorted(i, level)
+    if j == 0 or j >= len(i):
+        raise ValueError(f"state {spectrum.label!r}: I does not cross {level} inside the data")
+    return float(math.exp(np.interp(level, i[j - 1:j + 1], spectrum.ln_grid[j - 1:j + 1])))
+
+
+class _Setup:
+    """What every refit of one collapse shares: window, units, offset, initial estimates."""
+
+    def __init__(self, spectra, window, units, offset, guesses, interior):
+        self.spectra, self.window, self.units, self.offset = spectra, window, units, offset
+        self.guesses, self.interior = guesses, interior
+        self.u = np.linspace(math.log(window[0]), math.log(window[1]), _POINTS)
+
+    def error_function(self, k, table, ref_table, ref, a_ref):
+        """E_k(a) for state k against the reference's table."""
+        sp, grid_r = self.spectra[k], self.spectra[ref].ln_grid
+        u, offset = self.u, self.offset
+        if self.units == "x":
+            target = np.interp(u + a_ref, grid_r, ref_table) - a_ref
+
+            def diff(a):
+                return np.interp(u + a, sp.ln_grid, table) - a - target
+        else:  # the window fixed in frequency: u = ln omega
+
+            def diff(a):
+                return (np.interp(u, sp.ln_grid, table) - a
+                        - np.interp(u - a + a_ref, grid_r, ref_table) + a_ref)
+
+        def error(a):
+            dd = diff(a)
+            if offset:
+                dd = dd - dd.mean()
+            return float(np.mean(dd * dd))
+
+        return error, diff
+
+    def fit(self, weights, reference, scale):
+        """omega* (S,), offsets (S,) and curvature widths (S,) of one collapse."""
+        s = len(self.spectra)
+        w = [None] * s if weights is None else weights
+        tables = [sp.log_idos(w[k]) for k, sp in enumerate(self.spectra)]
+        ref = self.spectra[reference]
+        if scale == "crossover":
+            a_ref = math.log(crossover_fit(ref, w[reference])[0])
+        elif scale == "half-plateau":
+            c, d = crossover_fit(ref, w[reference])
+            a_ref = math.log(half_plateau(ref, d, c, w[reference]))
+        else:
+            a_ref = math.log(float(scale))
+        a, b, width = np.full(s, a_ref), np.zeros(s), np.zeros(s)
+        for k in range(s):
+            if k == reference:
+                continue
+            error, diff = self.error_function(k, tables[k], tables[reference], reference, a_ref)
+            lo, hi = self.search_range(k, a_ref, reference)
+            edge = []
+            a[k] = _minimise(error, lo, hi, 161, edge)
+            if self.units == "x" and edge[0]:
+                sp = self.spectra[k]
+                raise UnresolvedStateError(sp.label, f"state {sp.label!r}: the collapse runs to the "
+                                           f"edge of its data (omega* = {math.exp(a[k]):.4g} would "
+                                           f"put fewer than {MIN_MODES} modes below the window "
+                                           "or the window past its top mode): pool more packings "
+                                           "or use another window")
+            b[k] = float(np.mean(diff(a[k]))) if self.offset else 0.0
+            h = 1e-3
+            e0 = error(a[k])
+            curv = (error(a[k] + h) - 2 * e0 + error(a[k] - h)) / h**2
+            width[k] = math.sqrt(2 * e0 / curv) if curv > 0 and e0 > 0 else 0.0
+        return np.exp(a), b, width
+
+    def search_range(self, k, a_ref, reference):
+        """The a to search for state k: +-3 around its initial estimate if its crossover fit is
+        inside its data (else everywhere), and (window in x) only where the window keeps at
+        least MIN_MODES modes below it and stays below the top mode."""
+        sp = self.spectra[k]
+        guess = self.guesses[k] + a_ref - self.guesses[reference]
+        if self.units == "frequency":
+            return guess - _SPAN, guess + _SPAN
+        counts = sp.idos() * (1e12 if sp.curve else sp.n_modes.sum())
+        first = sp.ln_grid[np.searchsorted(counts, MIN_MODES)] if counts[-1] >= MIN_MODES else sp.ln_grid[-1]
+        lo, hi = first - math.log(self.window[0]), math.log(sp.top / self.window[1])
+        if self.interior[k] and self.interior[reference]:
+            if not lo - 1.0 <= guess <= hi + 1.0:  # (crossover estimates are biased by ~e)
+                raise UnresolvedStateError(sp.label, f"state {sp.label!r}: at its crossover "
+                                           f"estimate omega* ~ {math.exp(guess):.4g} the window "
+                                           f"has fewer than {MIN_MODES} modes below it or passes "
+                                           "its top mode: pool more packings or use another window")
+            # a free offset is nearly degenerate with the shift: stay close to the estimate
+            span = 1.0 if self.offset else _SPAN
+            lo, hi = max(lo, guess - span), min(hi, guess + span)
+        if not lo < hi:
+            raise UnresolvedStateError(sp.label, f"state {sp.label!r}: no omega* keeps the window "
+                                       f"[{self.window[0]:g}, {self.window[1]:g}] omega* inside its data")
+        return lo, hi
+
+    def resolved(self, omega):
+        """Per state, None if its window is inside its data, else the reason."""
+        out = []
+        for sp, w in zip(self.spectra, omega):
+            lo, hi = (self.window[0] * w, self.window[1] * w) if self.units == "x" else self.window
+            below = sp.modes_below(lo)
+            if lo < sp.bottom:
+                out.append(f"state {sp.label!r}: the window starts at omega = {lo:.4g}, below the "
+                           f"range its KPM spectrum resolves (kernel width > "
+                           f"{100 * RESOLUTION_FRACTION:g} % of omega under {sp.bottom:.4g}); use "
+                           "more moments")
+            elif below < MIN_MODES:
+                out.append(f"state {sp.label!r}: only {below:.0f} modes below the window (omega < "
+                           f"{lo:.4g}); at least {MIN_MODES} are needed: pool more packings or "
+                           "use a larger window")
+            elif hi > sp.top:
+                out.append(f"state {sp.label!r}: the window reaches omega = {hi:.4g}, above its "
+                           f"exact range (top mode {sp.top:.4g})")
+            else:
+                out.append(None)
+        return out
+
+    def checked(self, reference, scale):
+        """omega* of a collapse with NaN for the states it does not resolve."""
+        w = self.fit(None, reference, scale)[0]
+        bad = self.resolved(w)
+        if bad[reference]:
+            return np.full(len(w), np.nan)
+        return np.where([r is None for r in bad], w, np.nan)
+
+
+@dataclass(frozen=True)
+class OmegaStar:
+    """omega* of several states from the collapse (module docstring).
+
+    Attributes
+    ----------
+    labels : list of str
+    omega_star : ndarray, shape (S,)
+        In the frequency units of the input (scaled by p^(-1/6) for a scaled DOS).
+    error, bootstrap, systematic, fit_error, curvature : ndarray, shape (S,)
+        See the module docstring (NaN where unavailable).
+    ratio, ratio_error : ndarray, shape (S,)
+        omega*_k / omega*_r and its bootstrap error.
+    offset : ndarray, shape (S,)
+        Fitted vertical offsets b (0 unless ``offset=True``).
+    modes_below : ndarray, shape (S,)
+        Pooled modes below each state's window (a curve: inf).
+    alternatives : dict of ndarray
+        "crossover" (fit omega*), "plateau" (fit D_pl), "half_plateau", "idos_level".
+    reference : int
+    window : tuple
+    window_units : str
+    scale : str or float
+    n_bootstrap : int
+        Resamples drawn (0 if no state could be resampled).
+    """
+
+    labels: list
+    omega_star: np.ndarray
+    error: np.ndarray
+    bootstrap: np.ndarray
+    systematic: np.ndarray
+    fit_error: np.ndarray
+    curvature: np.ndarray
+    ratio: np.ndarray
+    ratio_error: np.ndarray
+    offset: np.ndarray
+    modes_below: np.ndarray
+    alternatives: dict
+    reference: int
+    window: tuple
+    window_units: str
+    scale: object
+    n_bootstrap: int
+
+    def summary(self):
+        rows = []
+        for k, label in enumerate(self.labels):
+            row = {"label": label, "reference": k == self.reference}
+            for name in ("omega_star", "error", "bootstrap", "systematic", "fit_error", "curvature",
+                         "ratio", "ratio_error", "offset", "modes_below"):
+                row[name] = float(getattr(self, name)[k])
+            row.update({name: float(v[k]) for name, v in self.alternatives.items()})
+            rows.append({n: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                         for n, v in row.items()})
+        return {"window": list(self.window), "window_units": self.window_units,
+                "scale": self.scale, "n_bootstrap": self.n_bootstrap, "states": rows}
+
+
+def as_spectrum(state, label=""):
+    """A :class:`Spectrum` from a Spectrum, a DensityOfStates, or a sequence of Modes."""
+    if isinstance(state, Spectrum):
+        return state
+    if isinstance(state, (DensityOfStates, KPMDensity)):
+        return Spectrum.from_dos(state, label or None)
+    from .dos import density_of_states
+    from .modes import Modes
+
+    state = list(state)
+    if state and (all(isinstance(m, Modes) for m in state)
+                  or all(isinstance(m, KPMSpectrum) for m in state)):
+        return Spectrum.from_dos(density_of_states(state), label or None)
+    raise TypeError("a state must be a Spectrum, a DensityOfStates or a list of Modes; for raw "
+                    "frequencies or an I(omega) curve use Spectrum.from_frequencies / from_curve")
+
+
+def _check_options(window, units, scale, n_bootstrap):
+    x1, x2 = (float(v) for v in window)
+    if not (0 < x1 < x2 and math.isfinite(x2)):
+        raise ValueError(f"window must satisfy 0 < x1 < x2 < inf, got {window!r}")
+    if units not in WINDOW_UNITS:
+        raise ValueError(f"window_units must be one of {list(WINDOW_UNITS)}, got {units!r}")
+    if isinstance(scale, str):
+        if scale not in ("crossover", "half-plateau"):
+            raise ValueError(f"scale must be 'crossover', 'half-plateau' or a positive number, got {scale!r}")
+    elif isinstance(scale, bool) or not (isinstance(scale, (int, float, np.number))
+                                          and math.isfinite(scale) and scale > 0):
+        raise ValueError(f"scale must be 'crossover', 'half-plateau' or a positive number, got {scale!r}")
+    if isinstance(n_bootstrap, bool) or not isinstance(n_bootstrap, (int, np.integer)) \
+            or n_bootstrap < 0 or n_bootstrap == 1:
+        raise ValueError(f"n_bootstrap must be 0 or an integer >= 2, got {n_bootstrap!r}")
+    return (x1, x2)
+
+
+def _prepare(spectra, window, units, offset, reference):
+    """Initial estimates, the best-resolved order of the states, and the reference."""
+    s = len(spectra)
+    cross, plateau = np.array([crossover_fit(sp) for sp in spectra]).T
+    # the best-resolved shoulder (module docstring); a curve counts as infinitely many modes
+    below = np.array([np.interp(math.log(c), sp.ln_grid, sp.idos()) for sp, c in zip(spectra, cross)])
+    top = np.array([np.interp(math.log(window[1] * c), sp.ln_grid, sp.idos()) if units == "x"
+                    else 0.0 for sp, c in zip(spectra, cross)])
+    interior = np.array([_interior(sp, c) for sp, c in zip(spectra, cross)])
+    usable = interior & (top <= 0.5)
+    count = np.array([np.inf if sp.curve else below[k] * sp.n_modes.sum()
+                      for k, sp in enumerate(spectra)])
+    order = np.lexsort((-below, -count, ~usable))
+    ref = int(order[0]) if reference is None else int(reference)
+    if not 0 <= ref < s:
+        raise ValueError(f"reference must be an index in [0, {s}), got {reference!r}")
+    setup = _Setup(spectra, window, units, offset, np.log(cross), interior)
+    return setup, cross, plateau, order, ref
+
+
+def omega_star(states, *, window=WINDOW, window_units="x", reference=None, scale="crossover",
+               offset=False, n_bootstrap=200, seed=0, systematic=True, level=0.01):
+    """omega* of each state by collapsing the integrated DOS.
+
+    Parameters
+    ----------
+    states : sequence
+        At least two states, each a :class:`Spectrum`, a DensityOfStates or a list of Modes.
+    window : (float, float)
+        Overlap window, 0 < x1 < x2: in omega / omega* (``window_units="x"``, default) or in the
+        frequency units of the input (``"frequency"``).
+    reference : int, optional
+        Index of the reference state (default: most modes in its window).
+    scale : {"crossover", "half-plateau"} or float
+        Absolute-scale convention (module docstring).
+    offset : bool
+        Fit a free vertical offset per state.
+    n_bootstrap : int
+        Bootstrap resamples over realizations (0 to skip, else >= 2).
+    seed : int
+        Seed of the bootstrap.
+    systematic : bool
+        Refit with the other windows and reference.
+    level : float
+        I level of the ``idos_level`` alternative.
+
+    Returns
+    -------
+    OmegaStar
+
+    Raises
+    ------
+    UnresolvedStateError
+        If a state does not resolve its window (naming it; ``.label`` says which).
+    """
+    spectra = [as_spectrum(s) for s in states]
+    if len(spectra) < 2:
+        raise ValueError(f"omega_star needs at least two states to collapse, got {len(spectra)}")
+    window = _check_options(window, window_units, scale, n_bootstrap)
+    s = len(spectra)
+    setup, cross, plateau, order, ref = _prepare(spectra, window, window_units, offset, reference)
+    w_star, b, width = setup.fit(None, ref, scale)
+    for k, reason in enumerate(setup.resolved(w_star)):
+        if reason:
+            raise UnresolvedStateError(spectra[k].label, reason)
+    below = np.array([sp.modes_below(window[0] * w if window_units == "x" else window[0])
+                      for sp, w in zip(spectra, w_star)])
+    alternatives = {
+        "crossover": cross, "plateau": plateau,
+        "half_plateau": np.array([_maybe(half_plateau, sp, d, c)
+                                  for sp, d, c in zip(spectra, plateau, cross)]),
+        "idos_level": np.array([_maybe(idos_level, sp, level) for sp in spectra]),
+    }
+    boot = np.full(s, np.nan)
+    ratio_err = np.full(s, np.nan)
+    ratio = w_star / w_star[ref]
+    drawn = 0
+    if n_bootstrap and any(sp.resamplable for sp in spectra):
+        rng = np.random.default_rng(seed)
+        samples = np.empty((n_bootstrap, s))
+        for t in range(n_bootstrap):
+            weights = [np.bincount(rng.integers(0, sp.n_realizations, sp.n_realizations),
+                                   minlength=sp.n_realizations).astype(float)
+                       if sp.resamplable else None for sp in spectra]
+            samples[t] = setup.fit(weights, ref, scale)[0]
+        boot = samples.std(axis=0, ddof=1)
+        ratio_err = (samples / samples[:, [ref]]).std(axis=0, ddof=1)
+        drawn = n_bootstrap
+    sys_err = np.full(s, np.nan)
+    if systematic:
+        variants = []
+        for f1, f2 in SYSTEMATIC_SCALES:
+            alt = _Setup(spectra, (window[0] * f1, window[1] * f2), window_units, offset,
+                         setup.guesses, setup.interior)
+            variants.append(_maybe(alt.checked, ref, scale, size=s))
+        other = int(order[1]) if order[0] == ref else int(order[0])
+        variants.append(_maybe(setup.checked, other, scale, size=s))
+        # compare ratios to the main reference, so that a change of the overall scale is not
+        # counted as an error of every state
+        shifts = [np.abs(v / v[ref] - ratio) * w_star[ref] for v in variants if np.isfinite(v[ref])]
+        if shifts:
+            with np.errstate(all="ignore"):
+                sys_err = np.nanmax(np.array(shifts), axis=0) if np.any(np.isfinite(shifts)) else sys_err
+    error = np.sqrt(np.nan_to_num(boot) ** 2 + np.nan_to_num(sys_err) ** 2)
+    fit_error = np.sqrt(np.nan_to_num(ratio_err * w_star[ref]) ** 2 + np.nan_to_num(sys_err) ** 2)
+    none = np.isnan(boot) & np.isnan(sys_err)
+    error[none] = fit_error[none] = np.nan
+    return OmegaStar(labels=[sp.label for sp in spectra], omega_star=w_star, error=error,
+                     bootstrap=boot, systematic=sys_err, fit_error=fit_error,
+                     curvature=width * w_star, ratio=ratio, ratio_error=ratio_err, offset=b,
+                     modes_below=below, alternatives=alternatives, reference=ref,
+                     window=window, window_units=window_units, scale=scale, n_bootstrap=drawn)
+
+
+def window_scan(states, overlaps=None, *, lower=WINDOW[0], reference=None, scale="crossover",
+                offset=False):
+    """omega* of every state for windows [lower, overlap] in omega / omega* (the seed paper's
+    Fig. 2a); NaN where a state does not resolve the window.
+
+    Returns
+    -------
+    overlaps : ndarray, shape (W,)
+    omega_star : ndarray, shape (S, W)
+    """
+    spectra = [as_spectrum(s) for s in states]
+    overlaps = np.geomspace(1.5, 10.0, 12) if overlaps is None else np.asarray(overlaps, dtype=float)
+    if np.any(overlaps <= lower):
+        raise ValueError(f"every overlap must exceed the lower edge {lower}")
+    setup, _, _, _, ref = _prepare(spectra, (lower, float(overlaps[0])), "x", offset, reference)
+    out = np.full((len(spectra), len(overlaps)), np.nan)
+    for j, x2 in enumerate(overlaps):
+        scan = _Setup(spectra, (lower, float(x2)), "x", offset, setup.guesses, setup.interior)
+        out[:, j] = _maybe(scan.checked, ref, scale, size=len(spectra))
+    return overlaps, out
+
+
+def _maybe(fn, *args, size=None):
+    """fn(*args), or NaN (an array of ``size`` NaN) where the data do not allow it."""
+    try:
+        return fn(*args)
+    except (ValueError, RuntimeError, FloatingPointError):
+        return math.nan if size is None else np.full(size, np.nan)
+
+
+#: a collapse spectrum reaches this multiple of a KPM estimate of omega* (the widest systematic
+#: window ends at 4 omega*; the rest is margin for a state whose omega* the estimate undershoots)
+CUT_FACTOR = 5.0
+#: above this fraction of the modes below the cut, the dense solve is cheaper than slicing
+#: (N = 4096, mu = 1: slicing 10 % of the modes takes 0.16 of the dense time, 20 % 0.30)
+SLICE_MAX_FRACTION = 0.5
+
+
+def collapse_modes(packing, variant="leiden", friction="on", mobilized="stick", method="auto",
+                   dense_max_dof=None, cut_factor=CUT_FACTOR, source=None):
+    """The spectrum of one packing as the omega* collapse needs it.
+
+    ``method="auto"``: the whole spectrum densely up to
+    :data:`fricjam.analysis.modes.AUTO_DENSE_MAX_DOF` degrees of freedom; above, every mode below
+    ``cut_factor`` times an estimate of omega* by slicing (exact eigenvalues), the estimate being
+    the crossover fit (:func:`crossover_fit`) of the packing's KPM density of states, which costs
+    a few percent of the slices.  Where the cut holds more than :data:`SLICE_MAX_FRACTION` of the
+    modes, or the KPM spectrum resolves no crossover, the spectrum is dense after all.  The choice
+    is recorded in ``meta["cut_choice"]``.  Any other ``method`` is passed to
+    :func:`fricjam.analysis.modes.vibrational_modes` unchanged.
+
+    Returns
+    -------
+    fricjam.analysis.modes.Modes or fricjam.analysis.kpm.KPMSpectrum
+    """
+    from .dos import density_of_states
+    from .modes import AUTO_DENSE_MAX_DOF, DENSE_MAX_DOF, vibrational_modes
+
+    if not (isinstance(cut_factor, (int, float)) and cut_factor > WINDOW[1]):
+        raise ValueError(f"cut_factor must be a number above the window's top {WINDOW[1]}, got "
+                         f"{cut_factor!r}")
+    limit = AUTO_DENSE_MAX_DOF if dense_max_dof is None else dense_max_dof
+    if not (isinstance(limit, int) and limit >= 1):
+        raise ValueError(f"dense_max_dof must be a positive integer, got {dense_max_dof!r}")
+    options = dict(variant=variant, friction=friction, mobilized=mobilized, source=source)
+    if method != "auto":
+        return vibrational_modes(packing, method=method, **options)
+    # "auto" below the limit is dense, above it KPM
+    kpm = vibrational_modes(packing, method="auto", dense_max=limit, **options)
+    if not isinstance(kpm, KPMSpectrum):
+        return kpm
+    choice = {"estimate": "kpm crossover fit", "cut_factor": float(cut_factor)}
+    try:
+        kd = density_of_states([kpm], scale=False)
+        spectrum = Spectrum.from_kpm(kd)
+        estimate = crossover_fit(spectrum)[0]
+        cut = cut_factor * estimate
+        fraction = spectrum.modes_below(min(cut, kd.omega_max)) / kd.n_modes
+        choice.update(omega_star=estimate, omega_max=cut, fraction=fraction)
+        cheaper = fraction <= SLICE_MAX_FRACTION or kpm.n_dof > DENSE_MAX_DOF
+        method = "slice" if cheaper else "dense"
+    except UnresolvedStateError as e:
+        if kpm.n_dof > DENSE_MAX_DOF:
+            raise
+        choice["unresolved"] = str(e)
+        method, cut = "dense", None
+    modes = vibrational_modes(packing, method=method, omega_max=cut, **options)
+    modes.meta["cut_choice"] = {**choice, "method": method}
+    return modes

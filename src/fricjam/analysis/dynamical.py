@@ -1,0 +1,263 @@
+"""Stiffness and dynamical matrix of a packing, with translations and rotations (``physics.md`` 4).
+
+Coordinates per non-rattler grain are ``(x, y, s = R theta)``; the conjugate forces are
+``(F_x, F_y, tau / R)`` and the mass matrix is ``M = diag(m, m, I / R^2) = diag(m, m, c_I m)``.  The
+stiffness ``K = -dF/dq`` is the Jacobian of the engine's incremental contact law about the stored
+state.  Every per-contact number in it (overlap, normal, distance, ``f_n``, ``f_t``, ``k_n``,
+``k_t``, lever arms and their rates ``lam = dl/dr``) comes from one evaluation of the engine's own
+force kernel (:meth:`fricjam.dem.engine.Engine.contacts`), which calls :mod:`fricjam.core.contact`; no
+formula of the contact law is repeated here.
+
+With the contact 6-vectors over ``(u_i, s_i, u_j, s_j)``, ``alpha = l / R``::
+
+    g_n  = (-n, 0, n, 0)               g_t = (-t, 0, t, 0)
+    g_xi = (-t, -alpha_i, t, -alpha_j) h   = (0, lam_i / R_i, 0, lam_j / R_j)
+
+the generalised force of a contact is ``f_n g_n + f_t g_xi`` and
+
+    K_c = k_n g_n g_n^T - (f_n / r) g_t g_t^T + k_t g_xi g_xi^T
+        + (f_t / r) g_n g_t^T + f_t h g_n^T  [+ (f_t / 2 delta) g_xi g_n^T]
+
+Variants (``variant``):
+
+``"leiden"`` (default)
+    ``k_n``, ``k_t`` and the pre-stress term ``-f_n / r``; symmetric.
+``"full"``
+    adds the non-symmetric ``f_t`` terms: the exact Jacobian of the engine's force kernel.  The
+    bracketed term is present for the displacement-history rule ``"mindlin"`` (``f_t = -k_t xi``
+    changes with ``k_t ~ sqrt(delta)``); for ``"mindlin_rescale/force"`` the matrix is the Jacobian
+    of the loading branch (the rescale acts only when the contact radius shrinks, which makes that
+    law piecewise linear), and ``"mindlin/force"`` has no such term.
+``"unstressed"``
+    ``k_n`` and ``k_t`` only.
+
+``friction="off"`` drops the tangential springs *and* forces (translations only; for a frictional
+packing this is the network's normal-force skeleton, not a Jacobian of its forces).
+
+Mobilized contacts (``mobilized``): ``"stick"`` (default, Somfai et al. 2007) keeps their
+tangential springs, which is the Jacobian of the kernel with the Coulomb cap lifted; ``"slip"``
+sets ``k_t = 0`` on them (free slip, Henkes et al. 2010), keeping the ``f_t`` terms of ``"full"``.
+"""
+
+import math
+from dataclasses import dataclass, replace
+from typing import NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..core.grains import masses
+from ..core.network import (
+    F_TOL,
+    MOBILIZED_TOL,
+    check_friction,
+    contact_network,
+    min_contacts,
+)
+from ..dem.engine import Engine
+
+#: matrix variants (module docstring)
+VARIANTS = ("leiden", "full", "unstressed")
+#: treatments of fully mobilized contacts
+MOBILIZED = ("stick", "slip")
+#: number of global translations, the zero modes every periodic packing has
+N_TRANSLATIONS = 2
+
+
+class ContactBlocks(NamedTuple):
+    """Per-contact pieces of K over the local dofs (u_i, [s_i,] u_j, [s_j]) of each contact."""
+
+    blocks: np.ndarray  # (C, m, m), K_c with m = 2 d
+    dof: np.ndarray  # (C, m) global dof of the local ones
+    branch: np.ndarray  # (C, 2) branch vector r n from i to j [length]
+    force: np.ndarray  # (C, 2) contact force on j, f_n n (+ f_t t with rotations) [force]
+
+    @property
+    def d(self):
+        """Dofs per grain (2 or 3)."""
+        return self.dof.shape[1] // 2
+
+
+@dataclass(frozen=True)
+class DynamicalMatrix:
+    """Stiffness and mass of one packing in the coordinates of one analysis.
+
+    Attributes
+    ----------
+    stiffness : scipy.sparse.csr_array, shape (n_dof, n_dof)
+        K = -dF/dq [force / length]; dof ``d * k + (0, 1[, 2])`` are ``(x, y[, s])`` of the k-th
+        non-rattler (``network.index``), ``d`` = :attr:`dof_per_grain`.
+    mass : ndarray, shape (n_dof,)
+        Diagonal of M: ``m, m, c_I m`` per grain [mass].
+    network : fricjam.core.network.Network
+        Grains and contacts that enter.
+    variant, friction, mobilized : str
+        The options in force.
+    pressure : float
+        Achieved pressure p / (E_eff <D>) of the packing.
+    symmetric : bool
+        True unless non-symmetric terms are present (``"full"`` with tangential forces).
+    contacts : ContactBlocks
+        The per-contact pieces K is assembled from (reused by the linear response).
+    """
+
+    stiffness: sp.csr_array
+    mass: np.ndarray
+    network: object
+    variant: str
+    friction: str
+    mobilized: str
+    pressure: float
+    symmetric: bool
+    contacts: "ContactBlocks"
+
+    @property
+    def dof_per_grain(self):
+        return 3 if self.network.rotations else 2
+
+    @property
+    def n_dof(self):
+        return self.stiffness.shape[0]
+
+    def matrix(self):
+        """The dynamical matrix D = M^(-1/2) K M^(-1/2), sparse CSR [1 / time^2]."""
+        w = sp.diags_array(1.0 / np.sqrt(self.mass))
+        return (w @ self.stiffness @ w).tocsr()
+
+    def translations(self):
+        """The two uniform translations as columns of an (n_dof, 2) array (in q, not mass-weighted)."""
+        d = self.dof_per_grain
+        t = np.zeros((self.n_dof, 2))
+        t[0::d, 0] = 1.0
+        t[1::d, 1] = 1.0
+        return t
+
+
+def check_options(variant, friction, mobilized):
+    """Raise a clear ValueError for an unknown option."""
+    if variant not in VARIANTS:
+        raise ValueError(f"variant must be one of {list(VARIANTS)}, got {variant!r}")
+    check_friction(friction)
+    if mobilized not in MOBILIZED:
+        raise ValueError(f"mobilized must be one of {list(MOBILIZED)}, got {mobilized!r}")
+
+
+def check_converged(packing, force):
+    if not (force or packing.converged):
+        raise ValueError(f"the packing is not converged ({packing.convergence.reason}); its "
+                         "linearization is not about a static state (pass force=True / --force "
+                         "to analyse it anyway)")
+
+
+def dynamical_matrix(packing, variant="leiden", friction="packing", mobilized="stick", *,
+                     f_tol=F_TOL, mobilized_tol=MOBILIZED_TOL, remove_rattlers=True,
+                     force=False):
+    """Assemble the stiffness and mass matrices of a packing.
+
+    Parameters
+    ----------
+    packing : Packing
+    variant : {"leiden", "full", "unstressed"}
+        Which terms enter (module docstring).
+    friction : {"packing", "on", "off"}
+        ``"on"`` switches tangential springs on for a frictionless packing (mu = 0+), ``"off"``
+        keeps translations only (see :mod:`fricjam.core.network`).
+    mobilized : {"stick", "slip"}
+        Treatment of fully mobilized contacts.
+    f_tol, mobilized_tol : float
+        Thresholds of :func:`fricjam.core.network.contact_network`.
+    remove_rattlers : bool
+        Exclude rattlers (default).  With False every grain and every force-bearing contact enters.
+    force : bool
+        Analyse a packing that is not converged.
+
+    Returns
+    -------
+    DynamicalMatrix
+    """
+    check_options(variant, friction, mobilized)
+    check_converged(packing, force)
+    net = contact_network(packing, friction, f_tol=f_tol, mobilized_tol=mobilized_tol,
+                          remove_rattlers=remove_rattlers)
+    if net.n_grains == 0:
+        need = min_contacts(packing.law.frictional and friction != "off")
+        raise ValueError(f"every grain is a rattler under the rule of friction={friction!r} "
+                         f"(fewer than {need} force-bearing contacts): there is no rigid network "
+                         "to analyse")
+    rotations = net.rotations
+    table = contact_table(packing, rotations)
+    sel = net.contacts
+    i, j = (net.index[packing.contact_pairs[sel, k]] for k in (0, 1))
+    n = table["normal"][sel]
+    t = np.stack([-n[:, 1], n[:, 0]], axis=1)
+    r = table["distance"][sel]
+    f_n, k_n = table["f_n"][sel], table["k_n"][sel]
+    zero, zero2 = np.zeros(len(r)), np.zeros_like(n)
+    g_n = _vector(-n, zero, n, zero)
+    g_t = _vector(-t, zero, t, zero)
+    blocks = _outer(k_n, g_n, g_n)
+    if variant != "unstressed":
+        blocks -= _outer(f_n / r, g_t, g_t)
+    if rotations:
+        radii = packing.radii
+        ri, rj = radii[packing.contact_pairs[sel, 0]], radii[packing.contact_pairs[sel, 1]]
+        lever, rate = table["lever"][sel], table["lever_rate"][sel]
+        k_t = table["k_t"][sel].copy()
+        if mobilized == "slip":
+            k_t[net.mobilized[sel]] = 0.0
+        g_xi = _vector(-t, -lever[:, 0] / ri, t, -lever[:, 1] / rj)
+        blocks += _outer(k_t, g_xi, g_xi)
+        f_t = table["f_t"][sel]
+        if variant == "full":
+            blocks += _outer(f_t / r, g_n, g_t)
+            blocks += _outer(f_t, _vector(zero2, rate[:, 0] / ri, zero2, rate[:, 1] / rj), g_n)
+            if packing.law.tangential == "mindlin":
+                blocks += _outer(f_t / (2.0 * table["overlap"][sel]), g_xi, g_n)
+        d = 3
+    else:
+        keep = [0, 1, 3, 4]  # drop the rotational entries
+        blocks = blocks[:, keep][:, :, keep]
+        d = 2
+    dof = np.concatenate([d * i[:, None] + np.arange(d), d * j[:, None] + np.arange(d)], axis=1)
+    force_j = f_n[:, None] * n + (f_t[:, None] * t if rotations else 0.0)
+    pieces = ContactBlocks(blocks=blocks, dof=dof, branch=r[:, None] * n, force=force_j)
+    size = d * net.n_grains
+    rows = np.broadcast_to(dof[:, :, None], blocks.shape).ravel()
+    cols = np.broadcast_to(dof[:, None, :], blocks.shape).ravel()
+    stiffness = sp.coo_array((blocks.ravel(), (rows, cols)), shape=(size, size)).tocsr()
+    live = ~net.rattler
+    m, inertia = masses(packing.radii[live], packing.shape, packing.density)
+    mass = np.stack([m, m, inertia / packing.radii[live] ** 2][:d], axis=1).ravel()
+    return DynamicalMatrix(stiffness=stiffness, mass=mass, network=net, variant=variant,
+                           friction=friction, mobilized=mobilized, pressure=packing.pressure,
+                           symmetric=variant != "full" or not (rotations and f_t.any()),
+                           contacts=pieces)
+
+
+def contact_table(packing, rotations):
+    """Per-contact data of the packing from one evaluation of the engine's force kernel.
+
+    With ``rotations`` on a frictionless packing (mu = 0+), the kernel is run with the packing's
+    law at mu = inf, so that it reports the tangential stiffness and lever arms of its springs;
+    the stored tangential forces are zero, so the forces are unchanged.  Rows follow
+    ``packing.contact_pairs``.
+    """
+    law = packing.law
+    if rotations and not law.frictional:
+        law = replace(law, mu=math.inf)
+    engine = Engine.from_packing(packing.replace(law=law))
+    table = engine.contacts()
+    if not np.array_equal(table["pairs"], packing.contact_pairs):
+        raise ValueError("the packing's contact list does not match its positions and radii "
+                         "(was it modified after preparation?)")
+    return table
+
+
+def _vector(u_i, s_i, u_j, s_j):
+    """Stack per-contact pieces into (C, 6) vectors over (u_i, s_i, u_j, s_j)."""
+    return np.column_stack([u_i, s_i, u_j, s_j])
+
+
+def _outer(c, a, b):
+    """c[:, None, None] * a b^T per contact, shape (C, 6, 6); exactly symmetric when a is b."""
+    return c[:, None, None] * (a[:, :, None] * b[:, None, :])

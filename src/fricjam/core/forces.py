@@ -1,0 +1,309 @@
+"""The DEM force loop: contact geometry -> contact law -> forces, torques and virial.
+
+:func:`frictional_contact` (and :func:`frictionless_contact`) evaluate one overlapping pair with
+the law of :mod:`fricjam.core.contact`, advancing its tangential history by the position and angle
+increments of the last step.  Two loops use them:
+
+* :func:`contact_forces`, serial: scatters each pair's force into both grains, in pair order, and
+  optionally records per-contact data (the packing's contact table, the tests);
+* :func:`contact_forces_threaded`: one parallel pass over pairs writes each pair's contribution,
+  then one parallel pass over grains gathers them through the incidence list of
+  :func:`incidence`, *in pair order*.  Every grain therefore adds the same numbers in the same
+  order as the serial scatter, and the virial is summed serially over pairs: the two loops give
+  bit-identical forces, torques, stiffnesses and virials, for any number of threads.
+"""
+
+import math
+
+import numpy as np
+from numba import prange
+
+from .._jit import njit, njit_parallel
+from .box import min_image
+from .contact import H_A, H_FT, H_XI, hertz, hertz_energy, lever_arms, tangential_update
+
+# columns of the per-pair record written when ``record`` is True
+(R_DELTA, R_FN, R_FT, R_KN, R_KT, R_NX, R_NY, R_R, R_LI, R_LJ, R_LAM_I, R_LAM_J,
+ R_SLIDE) = range(13)
+N_RECORD = 13
+# columns of the per-pair contributions of the threaded loop (R_KS < 0 marks an open pair)
+B_FX, B_FY, B_TI, B_TJ, B_KS, B_VIR = range(6)
+N_BUFFER = 6
+#: the ``affine`` argument of :func:`contact_forces` when the cell does not deform (read-only by
+#: convention: a read-only flag would make numba compile a second specialization)
+NO_STRAIN = np.zeros((2, 2))
+
+
+@njit
+def separation(p, pos, radii, h, hinv, pi, pj):
+    """Minimum-image branch vector (dx, dy) from i to j of listed pair ``p``, its square length
+    and the sum of the radii."""
+    i = pi[p]
+    j = pj[p]
+    dx, dy = min_image(pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], h, hinv)
+    return dx, dy, dx * dx + dy * dy, radii[i] + radii[j]
+
+
+@njit
+def open_pair(p, hist):
+    """Delete the tangential history of a listed pair that does not touch."""
+    hist[p, H_FT] = 0.0
+    hist[p, H_XI] = 0.0
+    hist[p, H_A] = 0.0
+
+
+@njit
+def normal_contact(p, dx, dy, r2, rsum, radii, pi, pj, law):
+    """Normal part of listed pair ``p`` whose grains overlap (``r2 < rsum^2``, from
+    :func:`separation`): ``(delta, f_n, k_n, nx, ny, r, rstar)``, the overlap, Hertz force and
+    stiffness, unit normal i -> j, centre distance and effective radius."""
+    r = math.sqrt(r2)
+    delta = rsum - r
+    rstar = radii[pi[p]] * radii[pj[p]] / rsum
+    f_n, k_n = hertz(delta, rstar, law)
+    return delta, f_n, k_n, dx / r, dy / r, r, rstar
+
+
+@njit
+def frictionless_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi, pj, hist, law):
+    """:func:`frictional_contact` for a law without tangential force (no history is kept)."""
+    delta, f_n, k_n, nx, ny, r, rstar = normal_contact(p, dx, dy, r2, rsum, radii, pi, pj, law)
+    return delta, f_n, 0.0, k_n, 0.0, nx, ny, r, 0.0, 0.0, 0.0, 0.0, False
+
+
+@njit
+def frictional_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi, pj, hist, law):
+    """Evaluate listed pair ``p`` whose grains overlap, advancing its history row in place.
+
+    ``dx, dy, r2, rsum`` come from :func:`separation`; the other arguments are those of
+    :func:`contact_forces`.  (The loops branch on ``law.frictional`` between this function and
+    :func:`frictionless_contact`: a branch inside one function made numba's code 4x slower.)
+
+    Returns
+    -------
+    tuple
+        ``(delta, f_n, f_t, k_n, k_t, nx, ny, r, l_i, l_j, lam_i, lam_j, sliding)``: the overlap,
+        normal and tangential force (on j, along n and t = z x n), stiffnesses, unit normal
+        i -> j, centre distance, lever arms and their rates d l / d r, and whether the Coulomb
+        cap was hit.
+    """
+    delta, f_n, k_n, nx, ny, r, rstar = normal_contact(p, dx, dy, r2, rsum, radii, pi, pj, law)
+    i = pi[p]
+    j = pj[p]
+    k_t = law.kt_ratio * k_n
+    l_i, l_j, lam_i, lam_j = lever_arms(radii[i], radii[j], r, delta, law)
+    # t = (-ny, nx); slip of the contact point of j relative to i
+    rel_x = du[j, 0] - du[i, 0] + affine[0, 0] * dx + affine[0, 1] * dy
+    rel_y = du[j, 1] - du[i, 1] + affine[1, 0] * dx + affine[1, 1] * dy
+    dxi = -ny * rel_x + nx * rel_y - (l_i * dtheta[i] + l_j * dtheta[j])
+    f_t, sliding = tangential_update(hist[p], math.sqrt(rstar * delta), k_t, dxi, f_n, law)
+    return delta, f_n, f_t, k_n, k_t, nx, ny, r, l_i, l_j, lam_i, lam_j, sliding
+
+
+@njit
+def contact_forces(pos, du, dtheta, affine, radii, h, hinv, pi, pj, n_pairs, hist, law, inv_ci,
+                   force, torque, stiff, record, out):
+    """Evaluate all contacts of a half pair list, in place (serial).
+
+    Parameters
+    ----------
+    pos : ndarray, shape (N, 2)
+        Positions after the step [length].
+    du : ndarray, shape (N, 2)
+        Displacements of the last step, the source of the tangential slip [length].
+    dtheta : ndarray, shape (N,)
+        Rotations of the last step, counter-clockwise [rad].
+    affine : ndarray, shape (2, 2)
+        Affine part of the relative displacements, as a map from the current branch vector r of
+        a pair to its increment: ``I - (I + eps)^-1`` after a homogeneous strain ``eps`` of cell
+        and positions (images follow, so a pair across the boundary gets ``eps r_old`` too), zero
+        otherwise (:data:`NO_STRAIN`).
+    radii : ndarray, shape (N,)
+        Current radii [length].
+    h, hinv : ndarray, shape (2, 2)
+        Cell matrix and inverse.
+    pi, pj : ndarray of int64
+        Pair list (first ``n_pairs`` entries used).
+    hist : ndarray, shape (capacity, 3)
+        Contact history (see :mod:`fricjam.core.contact`), advanced in place; rows of open pairs are
+        reset to zero.
+    law : LawParams
+    inv_ci : float
+        1 / c_I, with I = c_I m R^2; enters the stiffness rate used for the time step.
+    force : ndarray, shape (N, 2)
+        Output net contact force per grain [force] (overwritten).
+    torque : ndarray, shape (N,)
+        Output net contact torque per grain [force * length] (overwritten).
+    stiff : ndarray, shape (N,)
+        Output sum over the grain's contacts of k_n + k_t / c_I [force / length] (overwritten).
+    record : bool
+        If True, write per-pair data into ``out`` (columns ``R_*`` of this module).
+    out : ndarray, shape (capacity, 13)
+        Per-pair record; untouched when ``record`` is False.
+
+    Returns
+    -------
+    virial : float
+        Sum over contacts of f_n r [force * length]; the pressure is virial / (2 A).
+    n_contacts : int
+        Number of overlapping pairs.
+    """
+    force[:] = 0.0
+    torque[:] = 0.0
+    stiff[:] = 0.0
+    virial = 0.0
+    n_contacts = 0
+    for p in range(n_pairs):
+        dx, dy, r2, rsum = separation(p, pos, radii, h, hinv, pi, pj)
+        if r2 >= rsum * rsum:
+            open_pair(p, hist)
+            if record:
+                out[p, :] = 0.0
+            continue
+        if law.frictional:
+            (delta, f_n, f_t, k_n, k_t, nx, ny, r, l_i, l_j, lam_i, lam_j,
+             sliding) = frictional_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi, pj,
+                                           hist, law)
+        else:
+            (delta, f_n, f_t, k_n, k_t, nx, ny, r, l_i, l_j, lam_i, lam_j,
+             sliding) = frictionless_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi,
+                                             pj, hist, law)
+        if record:
+            out[p, R_DELTA] = delta
+            out[p, R_FN] = f_n
+            out[p, R_FT] = f_t
+            out[p, R_KN] = k_n
+            out[p, R_KT] = k_t
+            out[p, R_NX] = nx
+            out[p, R_NY] = ny
+            out[p, R_R] = r
+            out[p, R_LI] = l_i
+            out[p, R_LJ] = l_j
+            out[p, R_LAM_I] = lam_i
+            out[p, R_LAM_J] = lam_j
+            out[p, R_SLIDE] = 1.0 if sliding else 0.0
+        n_contacts += 1
+        i = pi[p]
+        j = pj[p]
+        fx = f_n * nx - f_t * ny
+        fy = f_n * ny + f_t * nx
+        force[j, 0] += fx
+        force[j, 1] += fy
+        force[i, 0] -= fx
+        force[i, 1] -= fy
+        torque[i] -= l_i * f_t
+        torque[j] -= l_j * f_t
+        ks = k_n + k_t * inv_ci
+        stiff[i] += ks
+        stiff[j] += ks
+        virial += f_n * r
+    return virial, n_contacts
+
+
+@njit
+def incidence(n, pi, pj, n_pairs, offsets, entries):
+    """The pairs of every grain, in pair order (CSR), for the threaded gather.
+
+    Parameters
+    ----------
+    n : int
+        Number of grains.
+    pi, pj : ndarray of int64
+        Pair list (first ``n_pairs`` entries used).
+    offsets : ndarray of int64, shape (N + 1,)
+        Output: grain g's pairs are ``entries[offsets[g]:offsets[g + 1]]``.
+    entries : ndarray of int64, shape (>= 2 n_pairs,)
+        Output pair indices, ascending within each grain.
+    """
+    offsets[:] = 0
+    for p in range(n_pairs):
+        offsets[pi[p] + 1] += 1
+        offsets[pj[p] + 1] += 1
+    for g in range(n):
+        offsets[g + 1] += offsets[g]
+    fill = offsets[:n].copy()
+    for p in range(n_pairs):
+        entries[fill[pi[p]]] = p
+        fill[pi[p]] += 1
+        entries[fill[pj[p]]] = p
+        fill[pj[p]] += 1
+
+
+@njit_parallel
+def contact_forces_threaded(pos, du, dtheta, affine, radii, h, hinv, pi, pj, n_pairs, hist, law,
+                            inv_ci, force, torque, stiff, offsets, entries, buf):
+    """:func:`contact_forces` (without the record) on all threads, with bit-identical results.
+
+    ``offsets, entries`` are the incidence list of the current pairs (:func:`incidence`) and
+    ``buf`` (capacity, 6) is scratch for the per-pair contributions.  Returns ``(virial,
+    n_contacts)``.
+    """
+    for p in prange(n_pairs):
+        dx, dy, r2, rsum = separation(p, pos, radii, h, hinv, pi, pj)
+        if r2 >= rsum * rsum:
+            open_pair(p, hist)
+            buf[p, B_KS] = -1.0
+            continue
+        if law.frictional:
+            (delta, f_n, f_t, k_n, k_t, nx, ny, r, l_i, l_j, lam_i, lam_j,
+             sliding) = frictional_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi, pj,
+                                           hist, law)
+        else:
+            (delta, f_n, f_t, k_n, k_t, nx, ny, r, l_i, l_j, lam_i, lam_j,
+             sliding) = frictionless_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi,
+                                             pj, hist, law)
+        buf[p, B_FX] = f_n * nx - f_t * ny
+        buf[p, B_FY] = f_n * ny + f_t * nx
+        buf[p, B_TI] = l_i * f_t
+        buf[p, B_TJ] = l_j * f_t
+        buf[p, B_KS] = k_n + k_t * inv_ci
+        buf[p, B_VIR] = f_n * r
+    for g in prange(force.shape[0]):
+        fx = 0.0
+        fy = 0.0
+        tq = 0.0
+        ks = 0.0
+        for e in range(offsets[g], offsets[g + 1]):
+            p = entries[e]
+            if buf[p, B_KS] < 0.0:
+                continue
+            if pi[p] == g:
+                fx -= buf[p, B_FX]
+                fy -= buf[p, B_FY]
+                tq -= buf[p, B_TI]
+            else:
+                fx += buf[p, B_FX]
+                fy += buf[p, B_FY]
+                tq -= buf[p, B_TJ]
+            ks += buf[p, B_KS]
+        force[g, 0] = fx
+        force[g, 1] = fy
+        torque[g] = tq
+        stiff[g] = ks
+    virial = 0.0
+    n_contacts = 0
+    for p in range(n_pairs):  # serial, in pair order, as the scatter loop sums it
+        if buf[p, B_KS] < 0.0:  # the gather's test: a NaN counts as a contact in both
+            continue
+        virial += buf[p, B_VIR]
+        n_contacts += 1
+    return virial, n_contacts
+
+
+@njit
+def elastic_energy(pos, radii, h, hinv, pi, pj, n_pairs, law):
+    """Total Hertz energy sum (2/5) f_n delta over the listed pairs [force * length].
+
+    The normal part only: the energy of a frictionless packing, used to check the virial pressure
+    and energy conservation.
+    """
+    u = 0.0
+    for p in range(n_pairs):
+        i = pi[p]
+        j = pj[p]
+        dx, dy = min_image(pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], h, hinv)
+        rsum = radii[i] + radii[j]
+        r2 = dx * dx + dy * dy
+        if r2 < rsum * rsum:
+            u += hertz_energy(rsum - math.sqrt(r2), radii[i] * radii[j] / rsum, law)
+    return u

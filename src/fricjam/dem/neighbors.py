@@ -1,0 +1,168 @@
+"""Cell list and Verlet (half) neighbour list with skin, and the carry-over of contact history.
+
+A pair (i, j), i < j, is listed when its minimum-image distance is below ``R_i + R_j + skin``.  The
+list is sorted by ``(i, j)``, which makes it deterministic and lets :func:`remap_history` carry the
+tangential history of every surviving pair over a rebuild by one merge of two sorted lists.
+
+The build bins particles into a cell grid in fractional coordinates (cells at least as wide as the
+largest cutoff), so it is O(N); grids with fewer than 3 cells along an axis fall back to the
+all-pairs search, which is exact for any cell.
+"""
+
+import numpy as np
+
+from .._jit import njit
+from ..core.box import min_image
+
+#: build status codes
+OK, OVERFLOW = 0, 1
+
+
+@njit
+def _cell_grid(h, hinv, pos, cutoff):
+    """Cell index (flattened) of every particle and the grid shape, for bins >= cutoff wide."""
+    area = abs(h[0, 0] * h[1, 1] - h[0, 1] * h[1, 0])
+    w0 = area / np.sqrt(h[0, 1] ** 2 + h[1, 1] ** 2)
+    w1 = area / np.sqrt(h[0, 0] ** 2 + h[1, 0] ** 2)
+    n0 = int(w0 // cutoff)
+    n1 = int(w1 // cutoff)
+    n = pos.shape[0]
+    cell = np.empty(n, dtype=np.int64)
+    if n0 < 3 or n1 < 3:
+        return cell, n0, n1
+    for i in range(n):
+        s0 = hinv[0, 0] * pos[i, 0] + hinv[0, 1] * pos[i, 1]
+        s1 = hinv[1, 0] * pos[i, 0] + hinv[1, 1] * pos[i, 1]
+        c0 = int(np.floor((s0 - np.floor(s0)) * n0))
+        c1 = int(np.floor((s1 - np.floor(s1)) * n1))
+        c0 = min(max(c0, 0), n0 - 1)  # round-off at s = 1 - 1e-17
+        c1 = min(max(c1, 0), n1 - 1)
+        cell[i] = c0 * n1 + c1
+    return cell, n0, n1
+
+
+@njit
+def _try_pair(pos, radii, h, hinv, skin, i, j, pi, pj, count):
+    """Append (i, j) if closer than R_i + R_j + skin (while capacity lasts); the new count."""
+    dx, dy = min_image(pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], h, hinv)
+    rc = radii[i] + radii[j] + skin
+    if dx * dx + dy * dy < rc * rc:
+        if count < pi.shape[0]:
+            pi[count] = i
+            pj[count] = j
+        count += 1
+    return count
+
+
+@njit
+def build_pairs(pos, radii, h, hinv, skin, pi, pj):
+    """Fill ``pi, pj`` with the sorted half list of pairs closer than R_i + R_j + skin.
+
+    Parameters
+    ----------
+    pos : ndarray, shape (N, 2)
+        Positions (need not be wrapped) [length].
+    radii : ndarray, shape (N,)
+        Current radii [length].
+    h, hinv : ndarray, shape (2, 2)
+        Cell matrix and its inverse.
+    skin : float
+        Verlet skin [length].
+    pi, pj : ndarray of int64, shape (capacity,)
+        Output pair indices, i < j, sorted by (i, j).
+
+    Returns
+    -------
+    n_pairs : int
+        Number of pairs found (may exceed the capacity).
+    status : int
+        :data:`OK`, or :data:`OVERFLOW` if the arrays were too short (call again with
+        ``capacity >= n_pairs``).
+    """
+    n = pos.shape[0]
+    rmax = radii.max()
+    cutoff = 2.0 * rmax + skin
+    cell, n0, n1 = _cell_grid(h, hinv, pos, cutoff)
+    cap = pi.shape[0]
+    count = 0
+    if n0 < 3 or n1 < 3:
+        for i in range(n):
+            for j in range(i + 1, n):
+                count = _try_pair(pos, radii, h, hinv, skin, i, j, pi, pj, count)
+        return count, OK if count <= cap else OVERFLOW
+    ncell = n0 * n1
+    head = np.full(ncell, -1, dtype=np.int64)
+    nxt = np.empty(n, dtype=np.int64)
+    for i in range(n - 1, -1, -1):  # reverse insertion keeps each cell's chain in ascending order
+        nxt[i] = head[cell[i]]
+        head[cell[i]] = i
+    for i in range(n):
+        c0 = cell[i] // n1
+        c1 = cell[i] % n1
+        start = count
+        for d0 in range(-1, 2):
+            for d1 in range(-1, 2):
+                k = ((c0 + d0) % n0) * n1 + (c1 + d1) % n1
+                j = head[k]
+                while j >= 0:
+                    if j > i:
+                        count = _try_pair(pos, radii, h, hinv, skin, i, j, pi, pj, count)
+                    j = nxt[j]
+        if count <= cap:  # insertion sort of i's partners (a handful) for a sorted list
+            for a in range(start + 1, count):
+                v = pj[a]
+                b = a - 1
+                while b >= start and pj[b] > v:
+                    pj[b + 1] = pj[b]
+                    b -= 1
+                pj[b + 1] = v
+    return count, OK if count <= cap else OVERFLOW
+
+
+@njit
+def remap_history(old_i, old_j, old_hist, n_old, new_i, new_j, new_hist, n_new):
+    """Copy the history rows of pairs present in both sorted lists; zero the rest.
+
+    Both lists are sorted by (i, j); one merge pass, O(n_old + n_new).
+    """
+    a = 0
+    for b in range(n_new):
+        while a < n_old and (old_i[a] < new_i[b] or (old_i[a] == new_i[b] and old_j[a] < new_j[b])):
+            a += 1
+        if a < n_old and old_i[a] == new_i[b] and old_j[a] == new_j[b]:
+            for c in range(new_hist.shape[1]):
+                new_hist[b, c] = old_hist[a, c]
+        else:
+            for c in range(new_hist.shape[1]):
+                new_hist[b, c] = 0.0
+
+
+def neighbor_pairs(positions, radii, cell, skin=0.0):
+    """All pairs closer than R_i + R_j + skin (the Verlet list, as a public function).
+
+    Parameters
+    ----------
+    positions : array_like, shape (N, 2)
+    radii : array_like, shape (N,)
+    cell : array_like, shape (2, 2)
+        Cell matrix (columns = lattice vectors).
+    skin : float, optional
+        Extra distance [length].
+
+    Returns
+    -------
+    ndarray of int64, shape (P, 2)
+        Pairs (i, j), i < j, sorted lexicographically.
+    """
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    rad = np.ascontiguousarray(radii, dtype=np.float64)
+    h = np.ascontiguousarray(cell, dtype=np.float64)
+    hinv = np.linalg.inv(h)
+    cap = 8 * len(rad) + 16
+    while True:
+        pi = np.empty(cap, dtype=np.int64)
+        pj = np.empty(cap, dtype=np.int64)
+        count, status = build_pairs(pos, rad, h, hinv, float(skin), pi, pj)
+        if status == OK:
+            return np.stack([pi[:count], pj[:count]], axis=1)
+        cap = count + 16

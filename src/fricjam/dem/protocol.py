@@ -1,0 +1,525 @@
+"""Preparation of jammed packings at a target pressure (``physics.md`` 2.4).
+
+:func:`~fricjam.dem.prepare.prepare` follows the seed paper's recipe, radius inflation under linear (background)
+damping to the target pressure, with fricjam's stricter stopping rules.  Its stages, each
+recorded with its steps and wall time in ``Packing.convergence.stages``:
+
+1. **Start.** Diameters from the size distribution (mean exactly 1), random sequential addition
+   at packing fraction ``phi0`` in a periodic square box, grains at rest.
+2. **inflate.** Damped dynamics (drag ``gamma`` on v and omega) while all radii grow as
+   ``s(t) R0`` with pressure feedback (:mod:`fricjam.dem.integrate`: the linear feedback
+   ``d ln s / dt = rate_slow (1 - p / p_target)`` near the target, faster while the pressure is
+   below ``p_slow`` of it, deflating on overshoot, never more than ``grow_max`` target overlaps
+   per step) until p is within ``inflate_tol`` of the target.  For targets below ``p_liquid``
+   the liquid is first compressed at the rates of a ``p_liquid`` target, up to the packing
+   fraction ``phi_liquid``: the target's rates, quasi-static on the scale of its tiny overlap,
+   would spend most of the run compressing a liquid that relaxes on the drag time.
+3. **relax.** With the radii fixed, FIRE 2.0 (or the damped dynamics) until the force and torque
+   residuals meet the tolerances.  If the pressure falls below ``p_switch`` of the target, the
+   packing has unjammed: it is **recovered** by an affine re-inflation (one target overlap in
+   ln s, doubled while it keeps unjamming, up to 16) and relaxed again, at most
+   ``max_recoveries`` times.
+4. **correct.** If p misses the target by more than the pressure tolerance, all radii are
+   rescaled by an affine factor and the packing relaxed again.  The step in ln s is Newton's on
+   ``p^(2/3)`` (proportional to the mean overlap, so linear in ln s for an affine Hertz
+   compression), with the stiffness measured on the packing (the secant through the last two
+   relaxed states; before there are two, the affine Hertz estimate, which overestimates it and
+   so undershoots), deflating by at most half the overlap at a time, and kept inside the bracket
+   of the last relaxed scales above and below the target (bisection when Newton leaves it;
+   :meth:`Preparation._next_log_scale`).  A correction after which the packing unjams is
+   recovered from as in stage 3, and the record says so.
+5. **confirm.** One window of relaxation steps at the end: the packing is converged when every
+   criterion of :class:`~fricjam.dem.settings.Tolerances` holds at its end and the force-bearing network did not change
+   over it; otherwise back to stage 3.
+6. **Store.** Lengths are rescaled to mean diameter 1 (p / (E_eff <D>) and f_t / f_n are
+   invariant), the contact table is re-evaluated on the stored state and the diagnostics are
+   measured on it.
+
+A packing that exhausts ``max_steps``, ``max_corrections`` or ``max_recoveries`` is returned with
+``convergence.converged = False`` and the reason; it is never passed off as converged.  A
+position or force that stops being finite raises :class:`fricjam.dem.engine.NonFiniteError` naming
+the step and stage.  With ``ladder=True`` one trajectory visits several ascending target pressures
+and records a packing at each (cheaper, but frictional packings are history dependent, so the
+result differs from independent preparation).
+
+The trajectory is a function of the engine's arrays and of a small JSON-able record of the
+stage machine (:class:`Preparation`), so a preparation can be checkpointed between chunks of
+steps and resumed to the same bits (:func:`~fricjam.dem.prepare.prepare` with ``checkpoint=``).
+
+**Protocol versions.** :data:`PROTOCOL_VERSION` numbers the recipe; it is stored with every
+packing and is part of every study task's identity, so that a study never mixes packings of two
+recipes.  Version 1 (fricjam 0.1) inflated at ``rate_fast`` up to 1 % of the target pressure and
+at the feedback rate above it, used ``c_dt = 0.15``, FIRE 1.0 with ``c_fire = 0.5`` and secant
+corrections without a bracket, and gave up when the packing unjammed repeatedly; it did not reach
+p <~ 1e-6.  Version 2 (this one) changes the trajectory, and ``benchmarks/compare_protocols.py``
+shows that z, phi and the mobilized fraction are statistically unchanged (benchmarks/README.md).
+"""
+
+import math
+import time
+
+import numpy as np
+
+from .._version import __version__
+from ..core.contact import hertz
+from ..core.grains import masses
+from ..core.network import force_bearing, rattlers
+from ..core.packing import Convergence, Packing
+from .engine import NonFiniteError
+from .integrate import INFLATE_RAMP, MODE_FIRE, MODE_MD, Control
+from .settings import Tolerances
+
+
+def _w0(p):
+    return 1.5 * p ** (1.0 / 6.0)
+
+
+def target_overlap(p):
+    """Typical contact overlap at pressure p, delta_t = (1.4 p)^(2/3) [<D>] (``physics.md`` 3)."""
+    return (1.4 * p) ** (2.0 / 3.0)
+
+
+def _control(engine, protocol, p_target, law, mode, inflate, p_drive=None):
+    """Kernel control numbers for the current state (rates in 1/t0 of the current <D>).
+
+    ``p_drive`` (default ``p_target``) is the pressure the inflation rates are set for and fed
+    back on: ``max(p_target, p_liquid)`` while the liquid is compressed (stage 2 of the module
+    docstring); the drag and the time-step floor always follow the target.
+    """
+    s = engine.scale
+    w0 = _w0(p_target) / s  # 1 / time in current units (t0 grows with <D> = s)
+    gamma = (protocol.gamma / s if protocol.gamma is not None else protocol.gamma_factor * w0)
+    gamma_r = protocol.gamma_rot / s if protocol.gamma_rot is not None else gamma
+    delta_t = target_overlap(p_target)
+    p_drive = p_target if p_drive is None else p_drive
+    rate_slow = protocol.rate_slow if protocol.rate_slow is not None else \
+        protocol.slow_factor * target_overlap(p_drive) * _w0(p_drive)
+    # stiffness floor for dt in the dilute state: a mean grain (R = s/2, R* = s/4) with 4 contacts
+    # at the target overlap, from the contact law itself
+    m = masses(np.array([0.5 * s]), engine.shape, engine.density)[0][0]
+    k = hertz(delta_t * s, 0.25 * s, law.params())[1]
+    rate_floor = 4 * k * (1 + law.kt_ratio * engine.inv_ci) / m
+    fire = mode == MODE_FIRE
+    # FIRE 2.0 (Guenole et al. 2020, table 1): N_delay 20, f_inc 1.1, f_dec 0.5, alpha_start
+    # 0.25, f_alpha 0.99, dt_min 0.02 dt_MD, inertia correction, initial delay
+    return Control(mode=mode, gamma=0.0 if fire else gamma, gamma_r=0.0 if fire else gamma_r,
+                   dt_fixed=0.0, c_dt=protocol.c_dt, c_fire=protocol.c_fire, rate_floor=rate_floor,
+                   skin=engine.skin, inflate=inflate, p_target=p_drive, p_switch=protocol.p_switch,
+                   rate_fast=protocol.rate_fast, rate_slow=rate_slow,
+                   fire_nmin=20, fire_finc=1.1, fire_fdec=0.5, fire_alpha0=0.25, fire_falpha=0.99,
+                   inflation=INFLATE_RAMP, p_slow=protocol.p_slow,
+                   grow_max=protocol.grow_max * target_overlap(p_drive), fire_dtmin=0.02,
+                   fire_backtrack=True,
+                   fire_delay=True)
+
+
+def residuals(engine, p_target, frictional, contacts=None):
+    """Convergence measures of the engine's current state (see :class:`Convergence`);
+    ``contacts`` is the engine's contact table if already at hand.
+
+    Returns
+    -------
+    dict
+        ``pressure_error``, ``force_residual``, ``torque_residual``, ``kinetic``, ``rattlers``,
+        ``network`` (set of force-bearing non-rattler contact keys i * N + j).
+    """
+    c = engine.contacts() if contacts is None else contacts
+    n = engine.n
+    if len(c["f_n"]) == 0:
+        return {"pressure_error": 1.0, "force_residual": math.inf, "torque_residual": math.inf,
+                "kinetic": math.inf, "rattlers": n, "network": frozenset()}
+    rat = rattlers(n, c["pairs"], c["f_n"], frictional)
+    live = ~rat
+    bearing = force_bearing(c["f_n"]) & live[c["pairs"][:, 0]] & live[c["pairs"][:, 1]]
+    fmean = float(c["f_n"][bearing].mean()) if bearing.any() else float(c["f_n"].mean())
+    rmean = float(engine.radii.mean())
+    dmean = float(c["overlap"][bearing].mean()) if bearing.any() else float(c["overlap"].mean())
+    fnet = np.sqrt(np.sum(engine.force[live] ** 2, axis=1)) if live.any() else np.zeros(1)
+    tnet = np.abs(engine.torque[live]) if live.any() else np.zeros(1)
+    m = engine.masses[live]
+    ke = 0.5 * (np.sum(m[:, None] * engine.vel[live] ** 2) + np.sum(engine.inertia[live] * engine.omega[live] ** 2))
+    keys = c["pairs"][bearing, 0] * n + c["pairs"][bearing, 1]
+    return {
+        "pressure_error": abs(engine.pressure / p_target - 1.0),
+        "force_residual": float(fnet.max(initial=0.0)) / fmean,
+        "torque_residual": float(tnet.max(initial=0.0)) / (fmean * rmean) if frictional else 0.0,
+        "kinetic": float(ke) / max(int(live.sum()), 1) / (fmean * dmean),
+        "rattlers": int(rat.sum()),
+        "network": frozenset(keys.tolist()),
+    }
+
+
+def is_balanced(res, tol):
+    """Force and torque residuals within the tolerances."""
+    return res["force_residual"] < tol.force and res["torque_residual"] < tol.torque
+
+
+def is_converged(res, tol):
+    return is_balanced(res, tol) and res["pressure_error"] < tol.pressure and res["kinetic"] < tol.kinetic
+
+
+class Preparation:
+    """One preparation trajectory toward one target pressure: the stages of the module docstring,
+    a chunk of steps at a time.
+
+    Everything the trajectory depends on is the engine's arrays and :attr:`record`, a dict of
+    numbers, strings and lists (JSON-able), so that :meth:`fricjam.dem.checkpoint.save` of both
+    resumes it bit for bit.
+
+    Parameters
+    ----------
+    engine : Engine
+        The state to continue (advanced in place).
+    law : ContactLaw
+    protocol : Protocol
+    tolerances : Tolerances
+    p_target : float
+    progress : callable, optional
+        ``progress(stage=..., steps=..., pressure=..., p_target=..., residual=...)`` after every
+        chunk.
+    record : dict, optional
+        The record of an interrupted preparation of this engine (from a checkpoint).
+    frames : (int, callable), optional
+        ``(every, write)``: :meth:`run` calls ``write(engine, stage)`` at the start, every
+        ``every`` steps and at the end (:mod:`fricjam.dem.trajectory`); the steps are the same.
+    """
+
+    def __init__(self, engine, law, protocol, tolerances, p_target, progress=None, record=None,
+                 frames=None):
+        self.engine, self.law, self.protocol, self.tol = engine, law, protocol, tolerances
+        self.p_target = float(p_target)
+        self.progress = progress
+        self.frames = frames
+        self.relax_mode = MODE_FIRE if protocol.relax == "fire" else MODE_MD
+        self.record = record if record is not None else {
+            "p_target": self.p_target, "start": engine.steps, "stage": "inflate", "stages": [],
+            "drive": protocol.p_liquid if self.p_target < protocol.p_liquid
+            and engine.packing_fraction() < protocol.phi_liquid else None,
+            "corrections": 0, "recoveries": 0, "lo": None, "hi": None, "clipped": None,
+            "up": 0.0, "aim": None, "relaxed": [], "window": 0, "network": None,
+            "finished": False, "stable": False, "reason": "", "wall": 0.0}
+        if record is None:
+            self._open("inflate", "the liquid" if self.record["drive"] else "")
+
+    # -- the record ------------------------------------------------------------------------------
+    @property
+    def finished(self):
+        return self.record["finished"]
+
+    @property
+    def stage(self):
+        return self.record["stage"]
+
+    def _close(self):
+        """Record the pressure at the end of the current stage."""
+        if self.record["stages"]:
+            self.record["stages"][-1]["p_ratio"] = self.engine.pressure / self.p_target
+
+    def _open(self, stage, note=""):
+        """Close the current stage record (unless done) and start ``stage``."""
+        r = self.record
+        if r["stages"] and r["stages"][-1]["p_ratio"] is None:
+            self._close()
+        r["stage"] = stage
+        r["stages"].append({"stage": stage, "steps": 0, "wall": 0.0, "p_ratio": None,
+                            "note": note})
+        if stage in ("relax", "correct"):
+            self.engine.reset_fire(self._ctl(self.relax_mode, False))
+        elif stage == "inflate":
+            self.engine.reset_dt(self._ctl(MODE_MD, True))
+
+    def _finish(self, reason, stable=False):
+        r = self.record
+        self._close()
+        r["finished"], r["stable"], r["reason"] = True, bool(stable), reason
+
+    def _ctl(self, mode, inflate):
+        return _control(self.engine, self.protocol, self.p_target, self.law, mode, inflate,
+                        self.record["drive"] if inflate else None)
+
+    # -- running -----------------------------------------------------------------------------
+    def run(self, every=None, on_checkpoint=None):
+        """Advance until finished; call ``on_checkpoint(self)`` every ``every`` seconds of wall
+        time (at a chunk boundary)."""
+        last = time.perf_counter()
+        e = self.engine
+        if self.frames is not None and e.steps == self.record["start"]:
+            self.frames[1](e, self.stage)
+        while not self.finished:
+            self.advance()
+            if on_checkpoint is not None and time.perf_counter() - last >= every:
+                on_checkpoint(self)
+                last = time.perf_counter()
+        if self.frames is not None and (e.steps - self.record["start"]) % self.frames[0]:
+            self.frames[1](e, self.stage)
+        return self
+
+    def _steps(self, n, ctl):
+        """``n`` steps, in calls that end on the frame steps when frames are written (the kernel
+        carries its whole state between calls, so the bits do not change)."""
+        e = self.engine
+        if self.frames is None:
+            e.run(n, ctl)
+            return
+        every, write = self.frames
+        end = e.steps + n
+        while e.steps < end:
+            done = e.steps - self.record["start"]
+            e.run(min(every - done % every, end - e.steps), ctl)
+            if (e.steps - self.record["start"]) % every == 0:
+                write(e, self.stage)
+
+    def advance(self):
+        """Run one chunk of the current stage and take the transition it calls for."""
+        e, pr, r = self.engine, self.protocol, self.record
+        used = e.steps - r["start"]
+        if used >= pr.max_steps:
+            self._finish(f"step budget of {pr.max_steps} steps exhausted during stage {self.stage!r}")
+            return
+        stage = self.stage
+        if stage == "inflate":
+            ctl = self._ctl(MODE_MD, True)
+        else:
+            ctl = self._ctl(self.relax_mode, False)
+        n = min(pr.chunk, pr.max_steps - used)
+        if stage == "confirm":
+            n = min(n, self.tol.window - r["window"])
+        t0, s0 = time.perf_counter(), e.steps
+        try:
+            self._steps(n, ctl)
+        except NonFiniteError as err:
+            err.stage = stage
+            raise
+        now = r["stages"][-1]
+        now["steps"] += e.steps - s0
+        if self.progress is not None:
+            self.progress(stage=stage, steps=e.steps, pressure=e.pressure, p_target=self.p_target,
+                          residual=float(np.sqrt(np.max(np.sum(e.force**2, axis=1)))) /
+                          max(e.pressure * e.mean_diameter, 1e-300))
+        getattr(self, "_after_" + stage)()
+        dt = time.perf_counter() - t0  # the checks and the transition count to the stage run
+        now["wall"] += dt
+        r["wall"] += dt
+
+    def _after_inflate(self):
+        r, p = self.record, self.engine.pressure
+        if r["drive"] is not None:
+            if self.engine.packing_fraction() >= self.protocol.phi_liquid:
+                r["drive"] = None
+                self._open("inflate", "at the target's rates")
+        elif abs(p / self.p_target - 1) < self.protocol.inflate_tol:
+            self._open("relax")
+
+    def _after_relax(self):
+        e, r, tol = self.engine, self.record, self.tol
+        jammed = e.pressure >= self.protocol.p_switch * self.p_target
+        if jammed:
+            res = residuals(e, self.p_target, self.law.frictional)
+            # far from the target a correction needs the pressure, not the last digits of force
+            # balance: relax to a residual of a hundredth of the pressure error
+            loose = max(1.0, 1e-2 * res["pressure_error"] / tol.force)
+            if not is_balanced(res, Tolerances(force=tol.force * loose, torque=tol.torque * loose)):
+                return
+            if res["pressure_error"] < tol.pressure:
+                if loose > 1.0 and not is_balanced(res, tol):
+                    return
+                r["network"] = sorted(res["network"])
+                r["window"] = 0
+                self._open("confirm")
+                return
+        where = r["stages"][-1]["note"].split(",")[0] if self.stage == "correct" else "relaxation"
+        if not jammed:
+            r["recoveries"] += 1
+            if r["recoveries"] > self.protocol.max_recoveries:
+                self._finish(f"contact network lost during {where} (p/p_target = "
+                             f"{e.pressure / self.p_target:.3g}); {self.protocol.max_recoveries} "
+                             "recoveries exhausted")
+                return
+        if r["corrections"] >= self.protocol.max_corrections:
+            self._finish(f"{r['corrections']} pressure corrections exhausted "
+                         f"(p/p_target = {e.pressure / self.p_target:.6g})")
+            return
+        self._close()
+        e.set_scale(math.exp(self._next_log_scale(jammed)))
+        r["corrections"] += 1
+        note = f"correction {r['corrections']}"
+        if not jammed:
+            note += f", recovery {r['recoveries']}: contact network lost during {where}"
+        self._open("correct", note)
+
+    _after_correct = _after_relax
+
+    def _after_confirm(self):
+        e, r, tol = self.engine, self.record, self.tol
+        r["window"] = r["stages"][-1]["steps"]
+        if r["window"] < tol.window:
+            return
+        res = residuals(e, self.p_target, self.law.frictional)
+        if is_converged(res, tol) and sorted(res["network"]) == r["network"]:
+            self._finish("converged", stable=True)
+        else:
+            r["clipped"], r["up"], r["aim"] = None, 0.0, None
+            self._open("relax", "the confirmation window failed")
+
+    def _next_log_scale(self, jammed):
+        """The next radius scale (ln s) after a relaxed state: Newton's step from the measured
+        stiffness, accelerated while the target is not yet reached from below, kept inside the
+        bracket of relaxed scales below and above the target.
+
+        * Jammed: Newton's step on ``y = p^(2/3)``, which is proportional to the mean overlap
+          and so linear in ln s under an affine Hertz compression (a step in ln p is not: from
+          100 p_target it would deflate three times too far), ``(y_target - y) / slope``, the
+          slope dy / d ln s being the secant through the last two relaxed jammed states, or
+          before there are two the affine estimate ``y <R_i + R_j> / <delta>`` (an overestimate:
+          its steps fall short).  Going down, the slope is never below the affine one, so the
+          packing is approached from above and not unjammed by an overshoot.
+        * Unjammed (recovered from): an up-step of one target overlap delta_t.
+        * An up-step that follows an up-step which fell short (it unjammed the packing, or the
+          relaxation ate more than half of the pressure rise it aimed at) is at least twice as
+          long: an annealing packing, or one that keeps unjamming, is pushed until bracketed.
+        * A step that would cross a bracket bound stops halfway (bisection); if the next one
+          would cross the same bound again, the bound is stale (frictional packings are
+          hysteretic: reloaded to a scale, they sit at a lower pressure than when first loaded
+          there) and is dropped.
+        """
+        e, r = self.engine, self.record
+        ls = math.log(e.scale)
+        above = jammed and e.pressure > self.p_target
+        if above:
+            r["hi"] = ls
+            if r["lo"] is not None and r["lo"] >= ls:
+                r["lo"] = None
+        else:
+            r["lo"] = ls
+            if r["hi"] is not None and r["hi"] <= ls:
+                r["hi"] = None
+        before = r["relaxed"][-1][1] if r["relaxed"] else None  # y of the last relaxed state
+        y_target = self.p_target ** (2.0 / 3.0)
+        if jammed:
+            y = e.pressure ** (2.0 / 3.0)
+            c = e.contacts()
+            bearing = force_bearing(c["f_n"])
+            delta = c["overlap"][bearing].mean()
+            rsum = (e.radii[c["pairs"][bearing, 0]] + e.radii[c["pairs"][bearing, 1]]).mean()
+            slope = y * rsum / delta  # affine estimate of dy / d ln s (y ~ delta)
+            if r["relaxed"]:
+                ls0, y0 = r["relaxed"][-1]
+                if ls != ls0:
+                    secant = (y - y0) / (ls - ls0)
+                    # down, never softer than affine: a step that falls short from above is
+                    # safe, one that overshoots unjams the packing
+                    if 0.02 * slope < secant < 2 * slope and (not above or secant > slope):
+                        slope = secant
+            r["relaxed"] = [[ls, y]]
+            # down by at most half the overlap at a time: a packing deflated far in one step
+            # rearranges when relaxed and unjams
+            step = max(y_target - y, -0.5 * y) / slope
+        else:
+            r["relaxed"] = []  # the secant must not span an unjamming
+            step = target_overlap(self.p_target)
+        # the last up-step fell short: it unjammed the packing, or its relaxation ate more than
+        # half of the pressure rise it aimed at; the next is twice as long, up to 16 target
+        # overlaps (a jump far past jamming has to be deflated back, and a frictional packing
+        # unloaded far slides and unjams again)
+        short = r["up"] > 0 and (not jammed or (not above and r["aim"] is not None and before
+                                                 is not None and y - before < 0.5 * r["aim"]))
+        if step > 0 and short:
+            step = max(step, min(2.0 * r["up"], 16 * target_overlap(self.p_target)))
+        new, clipped = ls + step, None
+        for side, beyond in (("hi", lambda b: new >= b), ("lo", lambda b: new <= b)):
+            bound = r[side]
+            if bound is None or not beyond(bound):
+                continue
+            if r["clipped"] == side:
+                # the last step already stopped halfway to this bound, and the packing is still
+                # on the same side of the target: a frictional (hysteretic) or rearranged
+                # packing no longer has the target there, so the bound is dropped
+                r[side] = None
+            else:
+                new, clipped = 0.5 * (ls + bound), side
+        r["clipped"] = clipped
+        r["up"] = step if step > 0 and clipped is None else 0.0
+        r["aim"] = y_target - y if jammed else None
+        return new
+
+    # -- the result -------------------------------------------------------------------------
+    def packing(self, seed, meta):
+        """The finished trajectory as a :class:`Packing` (lengths in <D> = 1)."""
+        return to_packing(self.engine, self, self.p_target, seed, meta)
+
+
+def relax(engine, law, protocol, tolerances, p_ref, max_steps, progress=None):
+    """Relax an engine at fixed radii to the force and torque tolerances (FIRE 2.0 or damped, as
+    the protocol says): the relaxation stage of :func:`~fricjam.dem.prepare.prepare`, on its own.
+
+    Parameters
+    ----------
+    engine : Engine
+        Advanced in place.
+    law : ContactLaw
+        The law the engine runs (for the rattler rule).
+    protocol : Protocol
+    tolerances : Tolerances
+        Only ``force`` and ``torque`` are used.
+    p_ref : float
+        Reference pressure of the packing: it sets the time scales, and a relaxation that falls
+        below ``protocol.p_switch * p_ref`` has unjammed.
+    max_steps : int
+        Step budget.
+    progress : callable, optional
+        As in :func:`~fricjam.dem.prepare.prepare`.
+
+    Returns
+    -------
+    dict or None
+        The :func:`residuals` of the relaxed state, or None if the budget ran out or the packing
+        unjammed.
+    """
+    mode = MODE_FIRE if protocol.relax == "fire" else MODE_MD
+    ctl = _control(engine, protocol, p_ref, law, mode, False)
+    engine.reset_fire(ctl)
+    start = engine.steps
+    while engine.steps - start < max_steps:
+        engine.run(min(protocol.chunk, max_steps - (engine.steps - start)), ctl)
+        if progress is not None:
+            progress(stage="relax", steps=engine.steps, pressure=engine.pressure, p_target=p_ref,
+                     residual=math.nan)
+        if engine.pressure < protocol.p_switch * p_ref:
+            return None
+        res = residuals(engine, p_ref, law.frictional)
+        if is_balanced(res, tolerances):
+            return res
+    return None
+
+
+def to_packing(e, prep, p_target, seed, meta):
+    """Rescale the engine state to <D> = 1 and freeze it into a Packing with diagnostics."""
+    r = prep.record
+    s = e.scale
+    final = e.rescaled()
+    c = final.contacts()
+    res = residuals(final, p_target, e.law.frictional, c)
+    tol = prep.tol
+    stable = r["stable"]
+    converged = bool(stable and is_converged(res, tol))
+    reason = r["reason"]
+    if stable and not converged:
+        reason = "criteria lost in the final rescale"
+    stages = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+               for k, v in st.items()} for st in r["stages"]]
+    conv = Convergence(
+        converged=converged, pressure_error=res["pressure_error"],
+        force_residual=res["force_residual"], torque_residual=res["torque_residual"],
+        kinetic=res["kinetic"], network_stable=bool(stable), steps=int(e.steps),
+        time=float(e.time / s), wall=float(r["wall"]), corrections=int(r["corrections"]),
+        rattlers=res["rattlers"], reason=reason, tolerances=meta["tolerances"],
+        recoveries=int(r["recoveries"]), stages=stages)
+    return Packing(
+        positions=final.pos, radii=final.radii, cell=final.cell, angles=final.theta,
+        velocities=final.vel, angular_velocities=final.omega, contact_pairs=c["pairs"],
+        overlap=c["overlap"], f_n=c["f_n"], f_t=c["f_t"], k_n=c["k_n"], k_t=c["k_t"],
+        contact_history=c["history"], law=e.law, shape=e.shape, density=e.density,
+        pressure_target=float(p_target), pressure=final.pressure, phi=final.packing_fraction(),
+        stress=final.stress(c), seed=int(seed),
+        protocol={k: v for k, v in meta.items() if k != "tolerances"}, convergence=conv,
+        version=__version__)

@@ -1,0 +1,225 @@
+"""What a preparation is asked for: the :class:`Protocol` (how a packing is made) and the
+:class:`Tolerances` (when it is done), the recipes and their version, and the checks of every
+input of :func:`fricjam.dem.prepare.prepare` (see :mod:`fricjam.dem.protocol` for the recipe).
+"""
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from ..core.contact import ContactLaw
+from ..core.grains import DISTRIBUTIONS, check_shape
+
+RELAX_METHODS = ("fire", "damped")
+#: version of the preparation recipe (see the module docstring)
+PROTOCOL_VERSION = 2
+#: the selectable recipes: this module's, and fricjam 0.1's (:mod:`fricjam.dem.protocol1`)
+RECIPES = ("fricjam-2", "fricjam-1")
+#: defaults of the Protocol fields that depend on the recipe
+RECIPE_DEFAULTS = {"fricjam-2": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600},
+                   "fricjam-1": {"c_dt": 0.15, "c_fire": 0.5, "max_corrections": 40}}
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Stopping criteria, all evaluated on non-rattlers.
+
+    Attributes
+    ----------
+    pressure : float
+        Largest |p / p_target - 1| [dimensionless].
+    force : float
+        Largest net force on a grain, in units of the mean contact normal force.
+    torque : float
+        Largest net torque on a grain, in units of <f_n> <R>.
+    kinetic : float
+        Largest kinetic energy per grain, in units of <f_n> <delta> (mean contact force times mean
+        overlap, the elastic energy scale of a contact).
+    window : int
+        Steps over which the criteria and the contact network must persist.
+    """
+
+    pressure: float = 1e-3
+    force: float = 1e-6
+    torque: float = 1e-6
+    kinetic: float = 1e-12
+    window: int = 1000
+
+    def __post_init__(self):
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"tolerance {f.name} must be a positive number, got {v!r}")
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """Parameters of the preparation.  Times are in t0 = <D> sqrt(rho / E_eff), lengths in <D>.
+
+    Attributes
+    ----------
+    phi0 : float
+        Packing fraction of the random start.
+    distribution : {"uniform", "bidisperse"}
+        Size distribution; ``dmin, dmax`` bound the uniform law, ``size_ratio`` is the diameter
+        ratio of the 50:50 bidisperse mix.
+    shape : {"sphere", "disc"}
+        Grain shape for masses and inertia (spheres of unit density by default).
+    gamma : float or None
+        Background drag rate on v [1/t0]; None: ``gamma_factor * w0(p)``, with the typical contact
+        frequency w0 = 1.5 p^(1/6) (``physics.md`` 3).
+    gamma_factor : float
+        See ``gamma`` (default 0.3, project decision 4).
+    gamma_rot : float or None
+        Drag rate on omega [1/t0]; None: same as the translational rate.
+    rate_fast : float
+        Largest inflation rate d ln s / dt [1/t0].
+    rate_slow : float or None
+        Feedback gain near the target [1/t0]; None: ``slow_factor * delta_t * w0`` with the
+        target overlap delta_t = (1.4 p)^(2/3) (the quasi-static condition of ``physics.md`` 2.4).
+    slow_factor : float
+        See ``rate_slow``.
+    p_slow : float
+        Below ``p_slow`` of the target pressure the inflation rate grows as 1 / p, up to
+        ``rate_fast`` (:mod:`fricjam.dem.integrate`).
+    grow_max : float
+        Largest growth of ln s in one step, in units of the target overlap delta_t.
+    p_liquid, phi_liquid : float
+        Below the target ``p_liquid``, the inflation runs at the rates of a ``p_liquid`` target
+        up to the packing fraction ``phi_liquid`` (below jamming at every mu: phi_J >= 0.76), and
+        at the target's rates from there: far from jamming the liquid relaxes on the drag time,
+        so its compression need not be quasi-static on the scale of the (tiny) target overlap.
+    p_switch : float
+        Fraction of the target pressure below which a relaxed packing counts as unjammed.
+    inflate_tol : float
+        The inflation stage ends once |p / p_target - 1| < inflate_tol.
+    relax : {"fire", "damped"}
+        Relaxation at fixed radii: FIRE 2.0 (Guenole et al. 2020) or the damped dynamics.
+    c_dt : float
+        Time step dt = c_dt / sqrt(max_i sum_c (k_n + k_t/c_I) / m_i) of the damped dynamics:
+        ``omega_max dt`` of the stiffest mode (:mod:`fricjam.dem.integrate`), stable below 2.
+    c_fire : float
+        Largest FIRE time step, in the same form.
+    skin : float
+        Verlet skin [<D>].
+    chunk : int
+        Steps between convergence checks and progress reports.
+    max_steps : int
+        Step budget per packing (per target along a ladder).
+    max_corrections : int
+        Largest number of affine pressure corrections.
+    max_recoveries : int
+        Largest number of re-inflations of a packing that unjammed (protocol 2).
+    recipe : {"fricjam-2", "fricjam-1"}
+        The preparation recipe: this module's (default), or fricjam 0.1's
+        (:mod:`fricjam.dem.protocol1`, which ignores ``p_slow``, ``grow_max``, ``p_liquid``,
+        ``phi_liquid`` and ``max_recoveries``).  ``c_dt``, ``c_fire`` and ``max_corrections``
+        default to the recipe's values (0.7, 1.0, 600 and 0.15, 0.5, 40).
+    """
+
+    phi0: float = 0.4
+    distribution: str = "uniform"
+    dmin: float = 0.8
+    dmax: float = 1.2
+    size_ratio: float = 1.4
+    shape: str = "sphere"
+    gamma: float | None = None
+    gamma_factor: float = 0.3
+    gamma_rot: float | None = None
+    rate_fast: float = 1e-3
+    rate_slow: float | None = None
+    slow_factor: float = 0.05
+    p_slow: float = 1.0
+    grow_max: float = 0.1
+    p_liquid: float = 1e-4
+    phi_liquid: float = 0.7
+    p_switch: float = 0.01
+    inflate_tol: float = 0.02
+    relax: str = "fire"
+    c_dt: float | None = None
+    c_fire: float | None = None
+    skin: float = 0.25
+    chunk: int = 500
+    max_steps: int = 3_000_000
+    max_corrections: int | None = None
+    max_recoveries: int = 300
+    recipe: str = "fricjam-2"
+
+    def __post_init__(self):
+        if self.recipe not in RECIPES:
+            raise ValueError(f"recipe must be one of {RECIPES}, got {self.recipe!r}")
+        for name, value in RECIPE_DEFAULTS[self.recipe].items():
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, value)
+        check_shape(self.shape)
+        if self.distribution not in DISTRIBUTIONS:
+            raise ValueError(f"distribution must be one of {DISTRIBUTIONS}, got {self.distribution!r}")
+        if self.relax not in RELAX_METHODS:
+            raise ValueError(f"relax must be one of {RELAX_METHODS}, got {self.relax!r}")
+        if not (0 < self.phi0 < 0.6):
+            raise ValueError(f"phi0 must be in (0, 0.6) for random sequential addition, got {self.phi0!r}")
+        positive = ("dmin", "dmax", "size_ratio", "gamma_factor", "rate_fast", "slow_factor",
+                    "p_slow", "grow_max", "p_liquid", "phi_liquid", "p_switch", "inflate_tol",
+                    "c_dt", "c_fire", "skin", "chunk", "max_steps", "max_corrections")
+        for name in positive + ("gamma", "gamma_rot", "rate_slow"):
+            v = getattr(self, name)
+            if v is None and name not in positive:
+                continue
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"protocol parameter {name} must be a positive number, got {v!r}")
+        if isinstance(self.max_recoveries, bool) or not isinstance(self.max_recoveries, int) \
+                or self.max_recoveries < 0:
+            raise ValueError(f"protocol parameter max_recoveries must be an integer >= 0, got "
+                             f"{self.max_recoveries!r}")
+        if self.c_dt >= 2 or self.c_fire >= 2:
+            raise ValueError(f"c_dt and c_fire must be below 2 (velocity Verlet stability: omega_max "
+                             f"dt < 2), got c_dt={self.c_dt!r}, c_fire={self.c_fire!r}")
+        if self.p_slow > 1:
+            raise ValueError(f"p_slow must be in (0, 1], got {self.p_slow!r}")
+        if self.phi_liquid >= 0.9:
+            raise ValueError(f"phi_liquid must be below 0.9 (a liquid, below jamming), got "
+                             f"{self.phi_liquid!r}")
+
+
+def _check_target(pressure):
+    try:
+        p = float(pressure)
+    except (TypeError, ValueError):
+        raise ValueError(f"pressure must be a number, got {pressure!r}") from None
+    if not (math.isfinite(p) and p > 0):
+        raise ValueError(f"pressure must be a positive finite number, got {pressure!r}")
+    if p > 0.1:
+        raise ValueError(f"pressure {p!r} is beyond the Hertz regime fricjam supports (p <= 0.1)")
+    return p
+
+
+def validate(n, mu, pressures, seed, protocol, tolerances, law=None):
+    """Check every input of :func:`prepare`; raise ValueError naming the offending parameter."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+        raise ValueError(f"n must be an integer, got {n!r}")
+    if n < 2:
+        raise ValueError(f"n must be >= 2 grains, got {n}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    if not isinstance(protocol, Protocol):
+        raise TypeError("protocol must be a Protocol")
+    if not isinstance(tolerances, Tolerances):
+        raise TypeError("tolerances must be a Tolerances")
+    if law is None:
+        law = ContactLaw(mu=mu)
+    elif not isinstance(law, ContactLaw):
+        raise TypeError("law must be a ContactLaw")
+    ps = [_check_target(p) for p in np.atleast_1d(pressures)]
+    if not ps:
+        raise ValueError("at least one pressure is needed")
+    # the final box must hold a grain and its neighbours without self-interaction
+    dmax = protocol.dmax / (0.5 * (protocol.dmin + protocol.dmax)) if protocol.distribution == "uniform" \
+        else 2 * protocol.size_ratio / (1 + protocol.size_ratio)
+    side = math.sqrt(n * math.pi / 4 / 0.9)  # at phi = 0.9, beyond any jammed state
+    need = 3 * (dmax + protocol.skin)
+    if side < need:
+        n_min = math.ceil(need**2 * 0.9 * 4 / math.pi)
+        raise ValueError(f"n={n} is too small: the periodic box (side ~{side:.2f} <D>) must be at least "
+                         f"3 x (largest diameter + skin) = {need:.2f} wide; use n >= {n_min}")
+    return law, ps

@@ -1,0 +1,11 @@
+"""Files other programs read: the modes file (:mod:`fricjam.io.hdf5`) and LAMMPS, XYZ and GSD
+(:mod:`fricjam.io.interchange`).  The packing file lives with the packing
+(:mod:`fricjam.core.packing`); the names of the former ``fricjam.io`` module stay importable from
+here."""
+
+from ..core.packing import load_packing, save_packing
+from ..core.store import atomic_write, check_output_dir, file_format
+from .hdf5 import load_modes, save_modes
+
+__all__ = ["atomic_write", "check_output_dir", "file_format", "load_modes", "load_packing",
+           "save_modes", "save_packing"]

@@ -1,0 +1,298 @@
+"""Collect a study into a results table, a DOS dataset, omega* and the scaling fits.
+
+:func:`collect` reads the completed tasks of a study directory and writes, atomically:
+
+* ``results.parquet``: one row per packing (mu, p target and achieved, phi, z, z with rattlers,
+  rattler and mobilized fractions, Delta z, K, G and their affine values, convergence numbers,
+  runtime, status);
+* ``dos.nc`` (netCDF, xarray): per state (mu, p), the pooled DOS on bins of width 0.05 in
+  omega / p^(1/6), the integrated DOS on a log grid, omega* with its errors and the window scan,
+  and the force statistics of the network contacts: the PDF of f_n / <f_n> (<f_n> per packing)
+  on :data:`FORCE_BINS` and of the mobilization |f_t| / (mu f_n) on :data:`MOBILIZATION_BINS`
+  (NaN without friction and at mu = inf);
+* ``omega_star.parquet``: omega* per state, from one collapse along the diagonal per family
+  (frictionless mu = 0, two dof per grain; and all frictional states, mu = 0+ included), each
+  family with its own absolute-scale convention (a free vertical offset is nearly degenerate with
+  the shift, so it is not used); states that do not resolve their window are left out, with the
+  reason, in ``fits.json``;
+* ``fits.json``: the seed paper's claims fitted where it makes them (:mod:`fricjam.analysis.claims`:
+  windows, exponents, chi^2/dof, verdicts, the states left out, the full-range fits, local slopes
+  and ratios; per system size too when the study has several), and omega* = A p^beta per mu.
+
+:func:`load_results` reads them back as a :class:`StudyResults`.
+"""
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+BIN_WIDTH = 0.05
+IDOS_GRID = np.geomspace(1e-3, 20.0, 400)
+OVERLAPS = np.geomspace(1.5, 8.0, 10)
+#: bin edges of the f_n / <f_n> PDF (larger forces are counted in the normalization only)
+FORCE_BINS = np.linspace(0.0, 6.0, 61)
+#: bin edges of the |f_t| / (mu f_n) PDF; the last bin, [0.98, 1.01], holds the contacts at the
+#: Coulomb cap (which the preparation's final corrections move off it by up to ~1e-3)
+MOBILIZATION_BINS = np.append(np.linspace(0.0, 0.98, 50), 1.01)
+_OMEGA_COLUMNS = ["n", "mu", "pressure_target", "family", "omega_star", "error", "fit_error", "bootstrap",
+                  "systematic", "systematic_estimated", "offset", "reference", "crossover",
+                  "half_plateau", "z", "delta_z", "n_packings"]
+
+
+@dataclass
+class StudyResults:
+    """The collected results of a study (all read from its directory)."""
+
+    table: object  # pandas.DataFrame
+    dos: object  # xarray.Dataset
+    omega_star: object  # pandas.DataFrame
+    fits: dict
+    study: dict
+    root: Path
+
+
+def _states(study, table, n):
+    """(mu label, p target) of the states of system size n, in study order, with their ok task
+    ids."""
+    out = []
+    for mu in study["mu"]:
+        for p in study["pressure"]:
+            rows = table[(table["n"] == n) & (table["mu"] == mu) & (table["pressure_target"] == p)
+                         & (table["status"] == "ok")]
+            out.append((mu, p, list(rows["task"])))
+    return out
+
+
+def collect(root):
+    """Collect the study in ``root`` (see the module docstring); returns :class:`StudyResults`."""
+    import pandas as pd
+    import xarray as xr
+
+    from ..core.store import atomic_write
+
+    root = Path(root)
+    spec = root / "study.json"
+    if not spec.exists():
+        raise FileNotFoundError(f"{str(root)!r} is not a study directory (no study.json)")
+    from .study import read_summary, validate_study
+
+    study = json.loads(spec.read_text())
+    rows = [r for r in (read_summary(root, t) for t in validate_study(study).tasks()) if r]
+    if not rows:
+        raise ValueError(f"{str(root)!r} has no completed tasks: run the study first")
+    table = pd.DataFrame(rows)
+    for col in ("z", "z_all", "K", "G", "delta_z", "K_energy", "G_energy"):
+        if col not in table:
+            table[col] = np.nan
+    order = {m: k for k, m in enumerate(study["mu"])}
+    table = table.sort_values(["n", "mu", "pressure_target", "realization"],
+                              key=lambda c: c.map(order) if c.name == "mu" else c).reset_index(drop=True)
+    table["G/K"] = table["G"] / table["K"]
+    table["G/K_energy"] = table["G_energy"] / table["K_energy"]
+    sizes = sorted(int(v) for v in table["n"].unique())
+    per_n = [_collect_size(root, study, table, n) for n in sizes]
+    top = max(max(t for t, _, _ in per_n), BIN_WIDTH)
+    edges = BIN_WIDTH * np.arange(int(math.ceil(top / BIN_WIDTH)) + 2)
+    mus, ps = study["mu"], study["pressure"]
+    dims = (len(sizes), len(mus), len(ps))
+    arrays = {"dos": np.full(dims + (len(edges) - 1,), np.nan),
+              "idos": np.full(dims + (len(IDOS_GRID),), np.nan),
+              "n_packings": np.zeros(dims, dtype=int), "omega_star": np.full(dims, np.nan),
+              "omega_star_error": np.full(dims, np.nan),
+              "omega_star_scan": np.full(dims + (len(OVERLAPS),), np.nan)}
+    left_out, om_rows = [], []
+    for a, (n, (_, pooled, result)) in enumerate(zip(sizes, per_n)):
+        for (mu, p), d in pooled.items():
+            i, j = mus.index(mu), ps.index(p)
+            arrays["dos"][a, i, j] = d.histogram(bins=edges)[1]
+            arrays["idos"][a, i, j] = d.integrated(IDOS_GRID)
+            arrays["n_packings"][a, i, j] = d.n_packings
+        rows_n, left_n, values = result
+        om_rows += rows_n
+        left_out += left_n
+        for (mu, p), (w, e, sc) in values.items():
+            i, j = mus.index(mu), ps.index(p)
+            arrays["omega_star"][a, i, j], arrays["omega_star_error"][a, i, j] = w, e
+            arrays["omega_star_scan"][a, i, j] = sc
+    omega_table = pd.DataFrame(om_rows, columns=list(om_rows[0]) if om_rows else _OMEGA_COLUMNS)
+    forces = force_statistics(root, table, sizes, mus, ps)
+    axes = ("n", "mu", "pressure")
+    ds = xr.Dataset(
+        {"dos": (axes + ("omega",), arrays["dos"]), "idos": (axes + ("omega_grid",), arrays["idos"]),
+         "n_packings": (axes, arrays["n_packings"]), "omega_star": (axes, arrays["omega_star"]),
+         "omega_star_error": (axes, arrays["omega_star_error"]),
+         "omega_star_scan": (axes + ("overlap",), arrays["omega_star_scan"]),
+         "force_pdf": (axes + ("force",), forces[0]),
+         "mobilization_pdf": (axes + ("mobilization",), forces[1])},
+        coords={"n": sizes, "mu": list(mus), "pressure": list(ps),
+                "omega": 0.5 * (edges[1:] + edges[:-1]), "omega_grid": IDOS_GRID,
+                "overlap": OVERLAPS, "force": 0.5 * (FORCE_BINS[1:] + FORCE_BINS[:-1]),
+                "mobilization": 0.5 * (MOBILIZATION_BINS[1:] + MOBILIZATION_BINS[:-1])},
+        attrs={"study": json.dumps(study), "frequency_units": "omega / p^(1/6), t0 = <D> sqrt(rho/E_eff)",
+               "normalization": "3N'-2 modes per packing (2N'-2 at mu = 0)",
+               "omega_star_window": "1 < omega/omega* < 3",
+               "left_out": json.dumps(left_out)})
+    fits = _fits(table, omega_table, study)
+    fits["left_out"] = left_out
+    with atomic_write(root / "results.parquet") as tmp:
+        table.to_parquet(tmp, index=False)
+    with atomic_write(root / "omega_star.parquet") as tmp:
+        omega_table.to_parquet(tmp, index=False)
+    with atomic_write(root / "dos.nc") as tmp:
+        ds.to_netcdf(tmp, engine="h5netcdf")
+    with atomic_write(root / "fits.json") as tmp:
+        tmp.write_text(json.dumps(fits, indent=1))
+    return load_results(root)
+
+
+def force_statistics(root, table, sizes, mus, ps):
+    """PDFs of f_n / <f_n> and of |f_t| / (mu f_n) over the network contacts of each state's
+    packings (the network as the state's analysis sees it), shape (n, mu, p, bins) each."""
+    from ..core.network import contact_network
+    from ..core.packing import load_packing
+    from .study import friction_mode
+
+    dims = (len(sizes), len(mus), len(ps))
+    force = np.full(dims + (len(FORCE_BINS) - 1,), np.nan)
+    mob = np.full(dims + (len(MOBILIZATION_BINS) - 1,), np.nan)
+    ok = table[table["status"] == "ok"]
+    for (n, mu, p), rows in ok.groupby(["n", "mu", "pressure_target"]):
+        a, i, j = sizes.index(int(n)), mus.index(mu), ps.index(p)
+        ratios, slides = [], []
+        for pid in rows["packing"]:
+            pk = load_packing(root / "packings" / f"{pid}.h5")
+            keep = contact_network(pk, friction_mode(mu)).contacts
+            f_n = pk.f_n[keep]
+            if len(f_n):
+                ratios.append(f_n / f_n.mean())
+                if 0 < pk.mu < math.inf:
+                    slides.append(np.abs(pk.f_t[keep]) / (pk.mu * f_n))
+        if ratios:
+            x = np.concatenate(ratios)
+            force[a, i, j] = np.histogram(x, FORCE_BINS)[0] / (len(x) * np.diff(FORCE_BINS))
+        if slides:
+            x = np.concatenate(slides)
+            mob[a, i, j] = np.histogram(x, MOBILIZATION_BINS)[0] / (len(x) * np.diff(MOBILIZATION_BINS))
+    return force, mob
+
+
+def _collect_size(root, study, table, n):
+    """The pooled DOS and the omega* collapses of the states of system size n.
+
+    Returns ``(top, pooled, (omega rows, left out, {(mu, p): (omega*, error, scan)}))``.
+    """
+    from ..analysis.collapse import (
+        Spectrum,
+        UnresolvedStateError,
+        omega_star,
+        window_scan,
+    )
+    from ..analysis.dos import density_of_states
+    from ..io.hdf5 import load_modes
+
+    spectra, keys, pooled, early, top = [], [], {}, [], 0.0
+    for mu, p, tasks in _states(study, table, n):
+        if not tasks:
+            continue
+        modes = [m for t in tasks for m in load_modes(root / "tasks" / t / "modes.h5")]
+        d = density_of_states(modes)
+        pooled[mu, p] = d
+        top = max(top, float(d.range_top))
+        try:
+            spectra.append(Spectrum.from_dos(d, f"N={n}, mu={mu}, p={p:g}"))
+            keys.append((mu, p))
+        except UnresolvedStateError as e:
+            early.append({"n": n, "mu": mu, "pressure_target": p, "reason": str(e)})
+    # omega*: one collapse per family (frictionless mu = 0 with 2 dof per grain; all frictional
+    # states, mu = 0+ included), dropping the states that do not resolve their window
+    left_out, om_rows, values = list(early), [], {}
+    families = [[k for k, key in enumerate(keys) if key[0] == "0"],
+                [k for k, key in enumerate(keys) if key[0] != "0"]]
+    for family in families:
+        live = list(family)
+        res = None
+        while len(live) >= 2:
+            try:
+                res = omega_star([spectra[k] for k in live])
+                break
+            except UnresolvedStateError as e:
+                k = next(k for k in live if spectra[k].label == e.label)
+                left_out.append({"n": n, "mu": keys[k][0], "pressure_target": keys[k][1],
+                                 "reason": str(e)})
+                live.remove(k)
+        if res is None:
+            left_out.extend({"n": n, "mu": keys[k][0], "pressure_target": keys[k][1],
+                             "reason": "fewer than two resolved states to collapse"} for k in live)
+            continue
+        _, sc = window_scan([spectra[k] for k in live], OVERLAPS, reference=res.reference)
+        for pos, k in enumerate(live):
+            mu, p = keys[k]
+            values[mu, p] = (res.omega_star[pos], res.error[pos], sc[pos])
+            sub = table[(table["n"] == n) & (table["mu"] == mu) & (table["pressure_target"] == p)
+                        & (table["status"] == "ok")]
+            om_rows.append({"n": n, "mu": mu, "pressure_target": p,
+                            "family": "frictionless" if mu == "0" else "frictional",
+                            "omega_star": res.omega_star[pos],
+                            "error": res.error[pos], "fit_error": res.fit_error[pos],
+                            "bootstrap": res.bootstrap[pos],
+                            "systematic": res.systematic[pos],
+                            "systematic_estimated": bool(np.isfinite(res.systematic[pos])),
+                            "offset": res.offset[pos],
+                            "reference": pos == res.reference, "crossover": res.alternatives["crossover"][pos],
+                            "half_plateau": res.alternatives["half_plateau"][pos],
+                            "z": sub["z"].mean(), "delta_z": sub["delta_z"].mean(),
+                            "n_packings": len(sub)})
+    return top, pooled, (om_rows, left_out, values)
+
+
+def _fit(fn, *args):
+    try:
+        return fn(*args).summary()
+    except (ValueError, RuntimeError) as e:
+        return {"error": str(e)}
+
+
+def _fits(table, omega_table, study):
+    """The claims of :mod:`fricjam.analysis.claims` with their default windows, and omega* vs p per mu
+    (drawn in Fig. 3a)."""
+    from ..analysis.claims import fit_claims
+    from ..analysis.fits import fit_power_law
+
+    out = fit_claims(table, omega_table)
+    out["omega_star_vs_p"] = {}
+    largest = int(table["n"].max())
+    for mu in study["mu"]:
+        if len(omega_table):
+            w = omega_table[(omega_table["mu"] == mu) & (omega_table["n"] == largest)]
+            out["omega_star_vs_p"][mu] = _fit(fit_power_law, w["pressure_target"].values,
+                                              w["omega_star"].values, _errors(w))
+    return out
+
+
+def _errors(w):
+    """Errors of omega* for fits across states: the ratio errors (without the scale noise common
+    to all states); 5% where none could be estimated (one packing per state)."""
+    e = w["fit_error"].values.astype(float)
+    return np.where(np.isfinite(e) & (e > 0), e, 0.05 * w["omega_star"].values)
+
+
+def load_results(root):
+    """Read a collected study (after :func:`collect` or ``fricjam study collect``)."""
+    import pandas as pd
+    import xarray as xr
+
+    root = Path(root)
+    need = ["study.json", "results.parquet", "omega_star.parquet", "dos.nc", "fits.json"]
+    missing = [n for n in need if not (root / n).exists()]
+    if missing:
+        raise FileNotFoundError(f"{str(root)!r} is missing {missing}: run 'fricjam study collect "
+                                f"{root}' first")
+    with xr.open_dataset(root / "dos.nc", engine="h5netcdf") as ds:
+        dataset = ds.load()
+    return StudyResults(table=pd.read_parquet(root / "results.parquet"), dos=dataset,
+                        omega_star=pd.read_parquet(root / "omega_star.parquet"),
+                        fits=json.loads((root / "fits.json").read_text()),
+                        study=json.loads((root / "study.json").read_text()), root=root)

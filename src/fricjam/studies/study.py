@@ -1,0 +1,540 @@
+"""Studies: sweeps over friction, pressure and realizations, resumable, on any executor.
+
+A study is a TOML file (or a built-in preset) with these keys (unknown keys are rejected)::
+
+    name = "quick"
+    n = 256                                 # grains per packing
+    mu = [0, "0+", 0.1, 1, "inf"]           # "0+": frictionless packing, springs switched on
+    pressure = [1e-4, 1e-3, 1e-2, 3e-2]     # targets p / (E_eff <D>)
+    realizations = 4                        # seeds seed, seed + 1, ...
+    seed = 0
+    [law]          # ContactLaw fields except mu (tangential, lever_arm, poisson, ...)
+    [protocol]     # Protocol fields (phi0, gamma_factor, relax, max_steps, ...)
+    [tolerances]   # Tolerances fields
+    [analysis]     # variant, mobilized, method (friction follows mu: "0" -> off, "0+" -> on)
+
+Every (mu, p, realization) is a **task** whose identity is a hash of its resolved parameters.
+A task prepares (or reuses) its packing, stored under ``packings/<packing hash>.h5`` (the mu = 0
+and 0+ tasks of one seed share it), computes the modes and the moduli, and writes, each
+atomically, ``tasks/<id>/modes.h5``, ``tasks/<id>/summary.json`` (one row of the results table)
+and last the completion marker ``tasks/<id>/done``.  Re-running a study skips the tasks with a
+marker, so a killed run loses at most the tasks in flight; leftover temporary files of killed
+writers are removed at the start.  A packing that does not converge completes its task with
+``status = "not converged"`` and the reason (``fricjam study status`` lists them).
+"""
+
+import hashlib
+import json
+import math
+import os
+import time
+import tomllib
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from .._version import __version__
+
+#: the built-in presets (``quick``: the README's main job; ``paper``: the seed paper's scale)
+PRESETS = {
+    "quick": {"name": "quick", "n": 512, "mu": [0, "0+", 0.1, 1, "inf"],
+              "pressure": [1e-5, 1e-4, 1e-3, 1e-2, 3e-2], "realizations": 8, "seed": 0},
+    "paper": {"name": "paper", "n": 1000, "mu": [0, "0+", 0.01, 0.1, 0.3, 1, 10, "inf"],
+              "pressure": [5e-6, 2e-5, 1e-4, 5e-4, 2e-3, 1e-2, 3e-2], "realizations": 20,
+              "seed": 0},
+    # finite size and low pressure: the realizations per N pool about the same number of modes
+    # below omega* (~1.2 / sqrt(N(omega < omega*)) in ln omega*, about 5 % where Delta z >= 0.3);
+    # spectra by "auto" (fricjam.analysis.collapse.collapse_modes): dense up to N ~ 2000, above it the
+    # exact modes below 5 omega* by slicing, omega* estimated from KPM (at N = 4096 about 15 % of
+    # the modes, a quarter of the dense time); the method and cut are recorded per task
+    "scaling": {"name": "scaling", "n": [256, 1024, 4096], "mu": [0, "0+", 1, "inf"],
+                "pressure": [1e-6, 4e-6, 1.6e-5, 6.4e-5, 2.5e-4, 1e-3],
+                "realizations": {"256": 24, "1024": 8, "4096": 3}, "seed": 0},
+}
+_TOP = {"name", "n", "mu", "pressure", "realizations", "seed", "law", "protocol", "tolerances",
+        "analysis"}
+_ANALYSIS = {"variant": "leiden", "mobilized": "stick", "method": "auto"}
+#: version of the task definition, part of every task's identity
+TASK_SCHEMA = 1
+
+
+@dataclass(frozen=True)
+class Study:
+    """A validated study (see the module docstring).
+
+    ``n`` is one system size or a tuple of them; ``realizations`` a count, or a table per system
+    size (str(N) -> count, or str(N) -> {str(p) -> count}).
+    """
+
+    name: str
+    n: object
+    mu: tuple
+    pressure: tuple
+    realizations: object
+    seed: int = 0
+    law: dict = field(default_factory=dict)
+    protocol: dict = field(default_factory=dict)
+    tolerances: dict = field(default_factory=dict)
+    analysis: dict = field(default_factory=lambda: dict(_ANALYSIS))
+
+    def to_dict(self):
+        return asdict(self)
+
+    @property
+    def sizes(self):
+        """The system sizes, ascending."""
+        return tuple(sorted(self.n)) if isinstance(self.n, (tuple, list)) else (self.n,)
+
+    def count(self, n, p):
+        """Realizations of the state (N, p)."""
+        r = self.realizations
+        if isinstance(r, dict):
+            r = r[str(n)]
+            if isinstance(r, dict):
+                r = next(v for k, v in r.items() if float(k) == p)
+        return int(r)
+
+    def tasks(self):
+        """All tasks, in (N, mu, p, realization) order."""
+        return [Task(self, mu, p, r, n) for n in self.sizes for mu in self.mu
+                for p in self.pressure for r in range(self.count(n, p))]
+
+
+def mu_value(label):
+    """The friction coefficient of a packing for a mu label ("0+" -> 0, "inf" -> inf)."""
+    return 0.0 if label == "0+" else float(label)
+
+
+def friction_mode(label):
+    """The analysis friction mode of a mu label."""
+    return "on" if label == "0+" else "packing"
+
+
+def _mu_label(v):
+    if isinstance(v, str):
+        v = v.strip().lower()
+        if v in ("0+", "inf"):
+            return v
+        try:
+            x = float(v)
+        except ValueError:
+            raise ValueError(f"mu entries must be numbers >= 0, '0+' or 'inf', got {v!r}") from None
+    elif isinstance(v, (int, float)) and not isinstance(v, bool):
+        x = float(v)
+    else:
+        raise ValueError(f"mu entries must be numbers >= 0, '0+' or 'inf', got {v!r}")
+    if math.isnan(x) or x < 0:
+        raise ValueError(f"mu entries must be >= 0, got {v!r}")
+    return "inf" if math.isinf(x) else format(x, "g")
+
+
+def load_study(source):
+    """A :class:`Study` from a preset name, a TOML path or a dict, validated before any work."""
+    if isinstance(source, Study):
+        return source
+    if isinstance(source, dict):
+        raw = source
+    elif str(source) in PRESETS:
+        raw = PRESETS[str(source)]
+    else:
+        path = Path(source)
+        if not path.is_file():
+            raise FileNotFoundError(f"study file {str(path)!r} does not exist (presets: {sorted(PRESETS)})")
+        try:
+            raw = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as e:
+            raise ValueError(f"{str(path)!r} is not valid TOML: {e}") from None
+    return validate_study(raw)
+
+
+def validate_study(raw):
+    """Check a study dict; raise ValueError naming the key and what is allowed."""
+    from ..core.contact import ContactLaw
+    from ..dem.settings import Protocol, Tolerances, validate
+
+    unknown = set(raw) - _TOP
+    if unknown:
+        raise ValueError(f"unknown study key(s) {sorted(unknown)}; allowed: {sorted(_TOP)}")
+    for key in ("n", "mu", "pressure", "realizations"):
+        if key not in raw:
+            raise ValueError(f"the study needs '{key}'")
+    n, reals, seed = raw["n"], raw["realizations"], raw.get("seed", 0)
+    sizes = n if isinstance(n, list) else [n]
+    if not sizes:
+        raise ValueError("n must be a positive integer or a non-empty list of them")
+    for key, v in [("n", v) for v in sizes] + [("seed", seed)]:
+        if isinstance(v, bool) or not isinstance(v, int) or v < (0 if key == "seed" else 1):
+            raise ValueError(f"{key} must be a {'non-negative' if key == 'seed' else 'positive'} "
+                             f"integer, got {v!r}")
+    n = sizes[0] if len(sizes) == 1 else tuple(sorted(set(sizes)))
+    mus = raw["mu"] if isinstance(raw["mu"], list) else [raw["mu"]]
+    if not mus:
+        raise ValueError("mu must be a non-empty list")
+    mus = tuple(dict.fromkeys(_mu_label(v) for v in mus))
+    ps = raw["pressure"] if isinstance(raw["pressure"], list) else [raw["pressure"]]
+    if not ps:
+        raise ValueError("pressure must be a non-empty list")
+    for section, cls in (("law", ContactLaw), ("protocol", Protocol), ("tolerances", Tolerances)):
+        sec = raw.get(section, {})
+        if not isinstance(sec, dict):
+            raise ValueError(f"[{section}] must be a table")
+        allowed = {f.name for f in fields(cls)} - {"mu"}
+        bad = set(sec) - allowed
+        if bad:
+            raise ValueError(f"unknown [{section}] key(s) {sorted(bad)}; allowed: {sorted(allowed)}")
+    analysis = dict(_ANALYSIS)
+    sec = raw.get("analysis", {})
+    bad = set(sec) - set(_ANALYSIS)
+    if bad:
+        raise ValueError(f"unknown [analysis] key(s) {sorted(bad)}; allowed: {sorted(_ANALYSIS)}")
+    analysis.update(sec)
+    from ..analysis.dynamical import check_options
+
+    check_options(analysis["variant"], "packing", analysis["mobilized"])
+    from ..analysis.modes import METHODS
+
+    # "slice" needs a frequency cut, which a study has no key for: the whole spectrum of a study
+    # packing is dense (N <~ 3000) or KPM
+    allowed = [m for m in METHODS if m != "slice"]
+    if analysis["method"] not in allowed:
+        raise ValueError(f"[analysis] method must be one of {allowed}, got "
+                         f"{analysis['method']!r}")
+    protocol = Protocol(**raw.get("protocol", {}))
+    tolerances = Tolerances(**raw.get("tolerances", {}))
+    law = ContactLaw(mu=0.5, **raw.get("law", {}))  # validates the fields
+    for size in sizes:
+        _, pressures = validate(size, 0.5, ps, seed, protocol, tolerances, law)
+    pressures = tuple(sorted(set(pressures)))
+    reals = _check_realizations(reals, sizes, pressures)
+    return Study(name=str(raw.get("name", "custom")), n=n, mu=mus,
+                 pressure=pressures, realizations=reals, seed=seed,
+                 law=dict(raw.get("law", {})), protocol=dict(raw.get("protocol", {})),
+                 tolerances=dict(raw.get("tolerances", {})), analysis=analysis)
+
+
+def _check_realizations(reals, sizes, pressures):
+    """Realizations as a count or a per-N (per-p) table covering every state; ValueError else."""
+    def count(v, where):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ValueError(f"realizations{where} must be a positive integer, got {v!r}")
+        return v
+
+    if not isinstance(reals, dict):
+        return count(reals, "")
+    table = {}
+    for size in sizes:
+        if str(size) not in reals:
+            raise ValueError(f"realizations has no entry for n = {size} (keys {sorted(reals)})")
+        v = reals[str(size)]
+        if isinstance(v, dict):
+            row = {}
+            for p in pressures:
+                key = next((k for k in v if _float(k) == p), None)
+                if key is None:
+                    raise ValueError(f"realizations[{size}] has no entry for p = {p:g}")
+                row[key] = count(v[key], f"[{size}][{key}]")
+            table[str(size)] = row
+        else:
+            table[str(size)] = count(v, f"[{size}]")
+    extra = set(reals) - {str(s) for s in sizes}
+    if extra:
+        raise ValueError(f"realizations has entries {sorted(extra)} for sizes not in n")
+    return table
+
+
+def _float(text):
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
+def _digest(obj):
+    return hashlib.sha256(json.dumps(obj, sort_keys=True).encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class Task:
+    """One (mu, p, realization) of a study."""
+
+    study: Study
+    mu: str
+    pressure: float
+    realization: int
+    n: int = None  # the system size (the study's, if it has one)
+
+    def __post_init__(self):
+        if self.n is None:
+            object.__setattr__(self, "n", self.study.sizes[0])
+
+    @property
+    def seed(self):
+        return self.study.seed + self.realization
+
+    def packing_params(self):
+        """The resolved preparation parameters: every field of the law, protocol and tolerances
+        (defaults included, numbers as floats), the task schema and the version of the
+        preparation recipe (:data:`fricjam.dem.settings.PROTOCOL_VERSION`), so that a changed recipe
+        never reuses the packings of the old one."""
+        from ..core.contact import ContactLaw
+        from ..dem.settings import PROTOCOL_VERSION, Protocol, Tolerances
+
+        s = self.study
+        law = asdict(ContactLaw(mu=mu_value(self.mu), **s.law))
+        return {"schema": TASK_SCHEMA, "protocol_version": PROTOCOL_VERSION, "n": self.n,
+                "pressure": float(self.pressure), "seed": self.seed,
+                "law": {k: float(v) if isinstance(v, (int, float)) else v for k, v in law.items()},
+                "protocol": asdict(Protocol(**s.protocol)),
+                "tolerances": {k: float(v) for k, v in asdict(Tolerances(**s.tolerances)).items()}}
+
+    def params(self):
+        return {**self.packing_params(), "mu_label": self.mu, "friction": friction_mode(self.mu),
+                "analysis": self.study.analysis}
+
+    @property
+    def id(self):
+        return _digest(self.params())
+
+    @property
+    def packing_id(self):
+        return _digest(self.packing_params())
+
+
+def run_task(task, root):
+    """Run one task into the study directory ``root`` (idempotent); returns its summary row."""
+    import traceback
+
+    root = Path(root)
+    out = root / "tasks" / task.id
+    if (out / "done").exists():
+        return json.loads((out / "summary.json").read_text())
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        from threadpoolctl import threadpool_limits
+
+        with threadpool_limits(1):  # one BLAS thread per task, whatever the executor
+            return _run_task(task, root, out)
+    except Exception as e:  # recorded for `study status`; no marker, so a re-run retries it
+        _write_text(out / "error.json", json.dumps({"task": task.id, "error": repr(e),
+                                                   "traceback": traceback.format_exc()}, indent=1))
+        return {"task": task.id, "status": "error", "error": repr(e)}
+
+
+def _shared_packing(task, root):
+    """Load the task's packing, or prepare it; one task prepares a packing shared by several
+    (mu = 0 and 0+), the others wait for its file (a lock file taken with O_EXCL)."""
+    from ..core.contact import ContactLaw
+    from ..core.packing import load_packing
+    from ..dem.prepare import prepare
+    from ..dem.settings import Protocol, Tolerances
+
+    path = root / "packings" / f"{task.packing_id}.h5"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    lock = path.with_suffix(".lock")
+    while not path.exists():
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            time.sleep(0.2)
+            continue
+        os.close(fd)
+        try:
+            s = task.study
+            pk = prepare(task.n, None, task.pressure, task.seed,
+                         law=ContactLaw(mu=mu_value(task.mu), **s.law),
+                         protocol=Protocol(**s.protocol), tolerances=Tolerances(**s.tolerances))
+            pk.save(path)
+            return pk
+        finally:
+            lock.unlink(missing_ok=True)
+    return load_packing(path)
+
+
+def _run_task(task, root, out):
+    from ..analysis.collapse import collapse_modes
+    from ..analysis.elasticity import FloppyNetworkError, elastic_moduli
+    from ..io.hdf5 import save_modes
+
+    t0 = time.perf_counter()
+    pk_path = root / "packings" / f"{task.packing_id}.h5"
+    pk = _shared_packing(task, root)
+    t_pack = time.perf_counter() - t0
+    row = {"task": task.id, "packing": task.packing_id, "mu": task.mu, "mu_value": mu_value(task.mu),
+           "friction": friction_mode(task.mu), "pressure_target": task.pressure,
+           "realization": task.realization, "seed": task.seed, "n": pk.n,
+           "pressure": pk.pressure, "phi": pk.phi, "converged": pk.converged,
+           "reason": pk.convergence.reason, "steps": pk.convergence.steps,
+           "force_residual": pk.convergence.force_residual,
+           "torque_residual": pk.convergence.torque_residual, "wall_packing": pk.convergence.wall,
+           "pressure_error": pk.convergence.pressure_error, "status": "ok", "error": ""}
+    if not pk.converged:
+        row["status"] = "not converged"
+    else:
+        a = task.study.analysis
+        modes = collapse_modes(pk, a["variant"], friction_mode(task.mu), a["mobilized"],
+                               method=a.get("method", "auto"), source=str(pk_path.relative_to(root)))
+        save_modes([modes], out / "modes.h5")
+        net = modes.meta["network"]
+        row.update({"z": net["z"], "z_all": net["z_all"], "rattler_fraction": net["rattler_fraction"],
+                    "mobilized_fraction": net["mobilized_fraction"], "n_m": net["n_m"],
+                    "delta_z": net["delta_z"], "method": modes.method,
+                    "omega_max": math.sqrt(modes.cut) if getattr(modes, "cut", None) else None,
+                    "zero_modes": None if modes.method == "kpm" else modes.n_zero,
+                    "negative_modes": None if modes.method == "kpm" else modes.n_negative})
+        try:
+            m = elastic_moduli(pk, a["variant"], friction_mode(task.mu), a["mobilized"])
+            row.update({"K": m.bulk, "G": m.shear, "G1": m.shear_1, "G2": m.shear_2,
+                        "K_affine": m.affine_bulk, "G_affine": m.affine_shear,
+                        "K_energy": m.energy_bulk, "G_energy": m.energy_shear})
+        except FloppyNetworkError as e:
+            row.update({"status": "floppy", "error": str(e)})
+    row["runtime_packing"] = t_pack
+    row["runtime"] = time.perf_counter() - t0
+    row["version"] = __version__
+    _write_text(out / "summary.json", json.dumps(_clean(row), indent=1))
+    (out / "error.json").unlink(missing_ok=True)  # a retried task that now ran
+    _write_text(out / "done", "")
+    return _clean(row)
+
+
+def _clean(row):
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else
+                v.item() if isinstance(v, np.generic) else v) for k, v in row.items()}
+
+
+def _write_text(path, text):
+    from ..core.store import atomic_write
+
+    with atomic_write(path) as tmp:
+        tmp.write_text(text)
+
+
+def prepare_root(study, root):
+    """Create or check the study directory: ``study.json`` must match, leftovers are removed."""
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    spec = root / "study.json"
+    config = study.to_dict()
+    if spec.exists():
+        old = json.loads(spec.read_text())
+        if old != json.loads(json.dumps(config)):
+            raise ValueError(f"{str(root)!r} holds a different study ({old.get('name')!r}); use "
+                             "another directory")
+    else:
+        _write_text(spec, json.dumps(config, indent=1))
+    # partial files and packing locks of killed runs (one run per study directory at a time)
+    for tmp in list(root.rglob(".*.tmp")) + list(root.glob("packings/*.lock")):
+        tmp.unlink(missing_ok=True)
+    return root
+
+
+def read_summary(root, task):
+    """The summary row of a completed task, or None (no marker, or an unreadable summary)."""
+    out = Path(root) / "tasks" / task.id
+    if not (out / "done").exists():
+        return None
+    try:
+        return json.loads((out / "summary.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+
+
+def pending(study, root):
+    """Tasks without a readable completed summary."""
+    return [t for t in study.tasks() if read_summary(root, t) is None]
+
+
+def run_study(study, root, executor=None, progress=True):
+    """Run every pending task of ``study`` in ``root`` on ``executor`` (local processes by
+    default); returns the number of tasks run now."""
+    from .executors import LocalExecutor
+
+    study = load_study(study)
+    root = prepare_root(study, root)
+    todo = pending(study, root)
+    executor = executor or LocalExecutor()
+    bar = ProgressBar(len(study.tasks()), len(study.tasks()) - len(todo), executor.workers) \
+        if progress else None
+    for _ in executor.map(run_task, todo, root):
+        if bar:
+            bar.step()
+    if bar:
+        bar.close()
+    return len(todo)
+
+
+def status(root):
+    """Counts of done / pending / failed tasks per (mu, p), and the failures with reasons."""
+    root = Path(root)
+    spec = root / "study.json"
+    if not spec.exists():
+        raise FileNotFoundError(f"{str(root)!r} is not a study directory (no study.json)")
+    study = validate_study(json.loads(spec.read_text()))
+    rows, failures = {}, []
+    for t in study.tasks():
+        key = (t.n, t.mu, t.pressure)
+        entry = rows.setdefault(key, {"n": t.n, "mu": t.mu, "pressure": t.pressure, "done": 0, "pending": 0,
+                                      "failed": 0})
+        s = read_summary(root, t)
+        if s is None:
+            entry["pending"] += 1
+            err = root / "tasks" / t.id / "error.json"
+            if err.exists():
+                entry["failed"] += 1
+                failures.append({"task": t.id, "mu": t.mu, "pressure": t.pressure,
+                                 "realization": t.realization, "status": "error",
+                                 "reason": json.loads(err.read_text())["error"]})
+            continue
+        entry["done"] += 1
+        if s["status"] != "ok":
+            entry["failed"] += 1
+            failures.append({"task": t.id, "mu": t.mu, "pressure": t.pressure,
+                             "realization": t.realization, "status": s["status"],
+                             "reason": s["error"] or s["reason"]})
+    return {"study": study.name, "tasks": len(study.tasks()), "states": list(rows.values()),
+            "failures": failures}
+
+
+class ProgressBar:
+    """An overall progress bar with ETA on a terminal (a log line every 10 s otherwise)."""
+
+    def __init__(self, total, done=0, workers=1, stream=None):
+        import sys
+
+        self.total, self.done, self.start_done = total, done, done
+        self.stream = stream or sys.stderr
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.t0 = self.last = time.monotonic()
+        self.workers = workers
+        self._draw(force=True)
+
+    def step(self):
+        self.done += 1
+        self._draw()
+
+    def _draw(self, force=False):
+        now = time.monotonic()
+        if not (force or self.tty or now - self.last > 10 or self.done == self.total):
+            return
+        self.last = now
+        ran = self.done - self.start_done
+        eta = (now - self.t0) / ran * (self.total - self.done) if ran else math.nan
+        width = 30
+        fill = int(width * self.done / max(self.total, 1))
+        line = (f"[{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} tasks  "
+                f"elapsed {_hms(now - self.t0)}  eta {_hms(eta)}")
+        self.stream.write(("\r" + line) if self.tty else line + "\n")
+        self.stream.flush()
+
+    def close(self):
+        if self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _hms(seconds):
+    if not math.isfinite(seconds):
+        return "--:--"
+    s = int(seconds)
+    return f"{s // 3600:d}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60:02d}:{s % 60:02d}"
