@@ -83,7 +83,7 @@ def main():
         c = e.contacts()
         row = {"engine": "fricjam", "benchmark": "static", "N": a.n, "steps": a.steps, "wall": wall,
                "particle_steps_per_s": a.n * a.steps / wall, "steps_per_s": a.steps / wall,
-               "z": 2 * len(c["f_n"]) / a.n, "p": e.pressure, "phi": e.packing_fraction(),
+               "z": 2 * len(c.f_n) / a.n, "p": e.pressure, "phi": e.packing_fraction(),
                "pairs": e.n_pairs, "neigh_builds": e.n_builds - builds, "run_index": k,
                "prep_wall": prep, "mu": 0.5, "dt": 0.1, "seed": a.seed, "threads": a.threads,
                "version": fricjam.__version__}

@@ -38,9 +38,9 @@ def packing_from_engine(engine, pressure_target=1e-3):
     conv = fricjam.Convergence(False, 0, 0, 0, 0, True, 0, 0, 0, 0, 0, "hand-made")
     return fricjam.Packing(
         positions=engine.pos, radii=engine.radii, cell=engine.cell, angles=np.zeros(n),
-        velocities=np.zeros((n, 2)), angular_velocities=np.zeros(n), contact_pairs=c["pairs"],
-        overlap=c["overlap"], f_n=c["f_n"], f_t=c["f_t"], k_n=c["k_n"], k_t=c["k_t"],
-        contact_history=c["history"], law=engine.law, shape=engine.shape, density=engine.density,
+        velocities=np.zeros((n, 2)), angular_velocities=np.zeros(n), contact_pairs=c.pairs,
+        overlap=c.overlap, f_n=c.f_n, f_t=c.f_t, k_n=c.k_n, k_t=c.k_t,
+        contact_history=c.history, law=engine.law, shape=engine.shape, density=engine.density,
         pressure_target=pressure_target, pressure=engine.pressure,
         phi=engine.packing_fraction(), stress=engine.stress(c), seed=0, protocol={},
         convergence=conv, version=fricjam.__version__)

@@ -106,10 +106,10 @@ def test_oblique_collision_conserves_angular_momentum(mu):
     for _ in range(6000):
         e.run(1, ctl)
         c = e.contacts()
-        if len(c["f_n"]):
+        if len(c.f_n):
             touched = True
-            slid |= bool(np.any(np.abs(c["f_t"]) >= mu * c["f_n"] * (1 - 1e-12)))  # at the cap
-            assert np.all(np.abs(c["f_t"]) <= mu * c["f_n"] * (1 + 1e-12))
+            slid |= bool(np.any(np.abs(c.f_t) >= mu * c.f_n * (1 - 1e-12)))  # at the cap
+            assert np.all(np.abs(c.f_t) <= mu * c.f_n * (1 + 1e-12))
     assert touched
     if mu == 0.05:
         assert slid  # weak friction: the cap and its history reset are exercised

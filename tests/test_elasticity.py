@@ -38,13 +38,13 @@ def test_strain_moves_images_and_boundary_pairs_get_the_affine_slip():
     e.strain(eps)
     np.testing.assert_allclose(e.cell, (np.eye(2) + eps) @ cell0, rtol=1e-15)
     c = e.contacts()
-    assert len(c["f_t"]) == 2
-    n = c["normal"]
+    assert len(c.f_t) == 2
+    n = c.normal
     t = np.stack([-n[:, 1], n[:, 0]], axis=1)
-    rvec = c["distance"][:, None] * n
-    expected = -c["k_t"] * np.einsum("ca,ab,cb->c", t, eps, rvec)
-    np.testing.assert_allclose(c["f_t"], expected, rtol=1e-6)
-    assert abs(c["f_t"][0]) > 1e-8 and c["f_t"][0] == pytest.approx(c["f_t"][1], rel=1e-6)
+    rvec = c.distance[:, None] * n
+    expected = -c.k_t * np.einsum("ca,ab,cb->c", t, eps, rvec)
+    np.testing.assert_allclose(c.f_t, expected, rtol=1e-6)
+    assert abs(c.f_t[0]) > 1e-8 and c.f_t[0] == pytest.approx(c.f_t[1], rel=1e-6)
 
 
 def test_triangular_crystal_has_the_analytic_moduli():

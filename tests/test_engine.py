@@ -73,14 +73,14 @@ def test_every_step_of_a_compressed_frictional_run(mu):
     slid = 0
     for e in frictional_compression(mu):
         c = e.contacts()
-        assert len(c["f_n"]) > 40 and e.pressure > 1e-4
-        i, j = c["pairs"].T
-        assert np.all(np.abs(c["f_t"]) <= mu * c["f_n"] * (1 + 1e-12))  # Coulomb
-        slid += int(np.sum(np.abs(c["f_t"]) >= mu * c["f_n"] * (1 - 1e-12)))
+        assert len(c.f_n) > 40 and e.pressure > 1e-4
+        i, j = c.pairs.T
+        assert np.all(np.abs(c.f_t) <= mu * c.f_n * (1 + 1e-12))  # Coulomb
+        slid += int(np.sum(np.abs(c.f_t) >= mu * c.f_n * (1 - 1e-12)))
         # action = reaction: per-grain sums rebuilt from the contact table
-        n_ = c["normal"]
+        n_ = c.normal
         t_ = np.stack([-n_[:, 1], n_[:, 0]], axis=1)
-        fc = c["f_n"][:, None] * n_ + c["f_t"][:, None] * t_  # force on j
+        fc = c.f_n[:, None] * n_ + c.f_t[:, None] * t_  # force on j
         f = np.zeros((e.n, 2))
         np.add.at(f, j, fc)
         np.add.at(f, i, -fc)
@@ -89,11 +89,11 @@ def test_every_step_of_a_compressed_frictional_run(mu):
         assert np.abs(e.force.sum(axis=0)).max() < 1e-12 * scale * e.n  # total force zero
         # torques from the lever arms: tau_i = -l_i f_t, tau_j = -l_j f_t
         tau = np.zeros(e.n)
-        np.add.at(tau, i, -c["lever"][:, 0] * c["f_t"])
-        np.add.at(tau, j, -c["lever"][:, 1] * c["f_t"])
+        np.add.at(tau, i, -c.lever[:, 0] * c.f_t)
+        np.add.at(tau, j, -c.lever[:, 1] * c.f_t)
         assert np.allclose(e.torque, tau, atol=1e-12 * scale, rtol=0)
         # l = R - delta/2, so l_i + l_j = r: the stress tensor is symmetric up to sum(torques)
-        assert np.allclose(c["lever"].sum(axis=1), c["distance"], rtol=1e-14)
+        assert np.allclose(c.lever.sum(axis=1), c.distance, rtol=1e-14)
         sig = e.stress(c)
         # the pressure the stepper feeds back on is the virial one: tr(sigma) / (2 E_eff <D>)
         assert e.pressure == pytest.approx(0.5 * np.trace(sig) / e.mean_diameter, rel=1e-12)
@@ -108,7 +108,7 @@ def test_rigid_rotation_leaves_spring_unchanged():
         e = pair(1.0, 0.98)  # overlapping pair
         e.evaluate()
         e.displace(np.array([[0, -1e-3], [0, 1e-3]]))  # load the tangential spring
-        f_t0 = e.contacts()["f_t"][0]
+        f_t0 = e.contacts().f_t[0]
         assert abs(f_t0) > 1e-5
         centre = e.pos.mean(axis=0)
         dphi = total / n_steps
@@ -117,8 +117,8 @@ def test_rigid_rotation_leaves_spring_unchanged():
             new = (e.pos - centre) @ rot.T + centre
             e.displace(new - e.pos, np.full(2, dphi))
         c = e.contacts()
-        n_now = c["normal"][0]
-        return f_t0, c["f_t"][0], n_now
+        n_now = c.normal[0]
+        return f_t0, c.f_t[0], n_now
 
     f0, f1, n1 = rotate(400)
     assert abs(n1[1]) > 0.99  # the pair did turn by 90 degrees
@@ -126,7 +126,7 @@ def test_rigid_rotation_leaves_spring_unchanged():
     c = pair(1.0, 0.98).contacts()
     # the only error is the chord-vs-arc mismatch of the incremental slip, r (sin dphi - dphi)
     # per step: in total k_t r (pi/2) dphi^2 / 6, i.e. 2e-9 of f_t per degree of step squared
-    bound = c["k_t"][0] * c["distance"][0] * (math.pi / 2) * (math.pi / 2 / 400) ** 2 / 6
+    bound = c.k_t[0] * c.distance[0] * (math.pi / 2) * (math.pi / 2 / 400) ** 2 / 6
     assert abs(f1 - f0) < 1.05 * bound
     assert abs(f1 - f0) / abs(f0) < 3e-3
     assert 3.5 < abs(f1 - f0) / abs(f2 - f0) < 4.5  # vanishes as dphi^2
@@ -145,7 +145,7 @@ def test_radius_lever_arm_is_not_objective():
         e.displace(new - e.pos, np.full(2, dphi))
     c = e.contacts()
     # spurious slip per step = -delta dphi  => f_t = k_t * delta * total angle
-    assert c["f_t"][0] == pytest.approx(c["k_t"][0] * c["overlap"][0] * 0.1, rel=1e-3)
+    assert c.f_t[0] == pytest.approx(c.k_t[0] * c.overlap[0] * 0.1, rel=1e-3)
 
 
 def test_nve_energy_error_scales_as_dt_squared(frictionless_packing):
@@ -193,10 +193,10 @@ def test_history_survives_rebuilds(frictional_packing):
     pk = frictional_packing
     e = Engine.from_packing(pk)
     c = e.contacts()
-    assert np.array_equal(c["pairs"], pk.contact_pairs)
-    assert np.array_equal(c["f_t"], pk.f_t) and np.any(pk.f_t != 0)
+    assert np.array_equal(c.pairs, pk.contact_pairs)
+    assert np.array_equal(c.f_t, pk.f_t) and np.any(pk.f_t != 0)
     e._build()  # a forced rebuild
-    assert np.array_equal(e.contacts()["f_t"], pk.f_t)
+    assert np.array_equal(e.contacts().f_t, pk.f_t)
 
 
 def test_pair_list_overflow_is_recovered_bit_for_bit():

@@ -65,9 +65,9 @@ def write_dumps(packing, prefix):
     atoms += [f"{i + 1} {r:.17g} {x:.17g} {y:.17g}" for i, (r, (x, y)) in
               enumerate(zip(packing.radii, packing.positions))]
     c = Engine.from_packing(packing).contacts()
-    t = np.stack([-c["normal"][:, 1], c["normal"][:, 0]], axis=1)
+    t = np.stack([-c.normal[:, 1], c.normal[:, 0]], axis=1)
     rows = []
-    for k, ((i, j), fn, ft, tk) in enumerate(zip(c["pairs"], c["f_n"], c["f_t"], t)):
+    for k, ((i, j), fn, ft, tk) in enumerate(zip(c.pairs, c.f_n, c.f_t, t)):
         if k % 2:  # listed as (j, i): the tangential force on j is +f_t t
             rows.append(f"{j + 1} {i + 1} {fn:.17g} {ft * tk[0]:.17g} {ft * tk[1]:.17g}")
         else:  # on i: -f_t t

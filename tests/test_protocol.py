@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import fricjam
+from fricjam.core.contact import overlap_at_pressure
 from fricjam.dem.engine import Engine
 from fricjam.dem.protocol import residuals
 from fricjam.dem.settings import Protocol, Tolerances
@@ -24,7 +25,7 @@ def check_criteria(pk):
     assert pk.convergence.network_stable
     assert res["rattlers"] == pk.convergence.rattlers
     # the stored contact table is the engine's
-    assert np.array_equal(e.contacts()["f_n"], pk.f_n)
+    assert np.array_equal(e.contacts().f_n, pk.f_n)
     return res
 
 
@@ -107,7 +108,7 @@ def test_continuing_a_packing_keeps_it_static(frictional_packing):
     e = Engine.from_packing(pk)
     from helpers import control
     e.run(200, control(0.02, gamma=0.1))
-    assert np.array_equal(e.contacts()["pairs"], pk.contact_pairs)
+    assert np.array_equal(e.contacts().pairs, pk.contact_pairs)
     res = residuals(e, pk.pressure_target, True)
     assert res["force_residual"] < 1e-6
 
@@ -151,7 +152,7 @@ def overshooting_first_correction(monkeypatch):
         calls.append(jammed)
         if jammed and calls.count(True) == 1:  # the first correction of a jammed packing
             forced.append(self.record["corrections"] + 1)  # the number it will get
-            return math.log(self.engine.scale) - 5 * protocol.target_overlap(self.p_target)
+            return math.log(self.engine.scale) - 5 * overlap_at_pressure(self.p_target)
         return new
 
     monkeypatch.setattr(protocol.Preparation, "_next_log_scale", overshoot)

@@ -205,3 +205,16 @@ def test_omega_star_of_every_method_agrees_with_dense(two_states):
               for pk in pks] for (pks, _), w in zip(two_states, dense.omega_star)]
     with pytest.raises(fricjam.analysis.collapse.UnresolvedStateError, match="window"):
         fricjam.omega_star(short, n_bootstrap=0)
+
+
+def test_same_matrix_same_bits(matrix):
+    """Every Lanczos run starts from fricjam's fixed vector (ARPACK's default start is random),
+    so KPM moments and bounds, slices and the lowest k repeat to the bit."""
+    pk = matrix[0]
+    runs = [(fricjam.vibrational_modes(pk, method="kpm", n_moments=128, n_vectors=2),
+             fricjam.vibrational_modes(pk, method="slice", omega_max=0.3),
+             fricjam.vibrational_modes(pk, k=20)) for _ in range(2)]
+    (k1, s1, l1), (k2, s2, l2) = runs
+    assert k1.moments.tobytes() == k2.moments.tobytes() and k1.bounds == k2.bounds
+    assert s1.eigenvalues.tobytes() == s2.eigenvalues.tobytes()
+    assert l1.eigenvalues.tobytes() == l2.eigenvalues.tobytes()

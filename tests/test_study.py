@@ -270,3 +270,20 @@ def test_study_run_exits_5_when_a_task_fails(tmp_path, capsys):
     s = status(root)
     assert [f["status"] for f in s["failures"]] == ["error"]
     assert sum(r["done"] for r in s["states"]) == 1
+
+
+def test_local_executor_leaves_the_callers_thread_settings(tmp_path):
+    """Workers start single-threaded; the parent's environment is as before (numba refuses a
+    thread count that changes after its threads started)."""
+    import os
+
+    before = {v: os.environ.get(v) for v in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS")}
+    got = list(LocalExecutor(2).map(_thread_env, [0, 1], tmp_path))
+    assert got == [("1", "1")] * 2
+    assert {v: os.environ.get(v) for v in before} == before
+
+
+def _thread_env(task, root):
+    import os
+
+    return os.environ.get("NUMBA_NUM_THREADS"), os.environ.get("OMP_NUM_THREADS")

@@ -4,9 +4,9 @@ Coordinates per non-rattler grain are ``(x, y, s = R theta)``; the conjugate for
 ``(F_x, F_y, tau / R)`` and the mass matrix is ``M = diag(m, m, I / R^2) = diag(m, m, c_I m)``.  The
 stiffness ``K = -dF/dq`` is the Jacobian of the engine's incremental contact law about the stored
 state.  Every per-contact number in it (overlap, normal, distance, ``f_n``, ``f_t``, ``k_n``,
-``k_t``, lever arms and their rates ``lam = dl/dr``) comes from one evaluation of the engine's own
-force kernel (:meth:`fricjam.dem.engine.Engine.contacts`), which calls :mod:`fricjam.core.contact`; no
-formula of the contact law is repeated here.
+``k_t``, lever arms and their rates ``lam = dl/dr``) comes from one evaluation of the force kernel
+(:class:`fricjam.core.contacts.Contacts`, the packing's ``contacts``), which calls
+:mod:`fricjam.core.contact`; no formula of the contact law is repeated here.
 
 With the contact 6-vectors over ``(u_i, s_i, u_j, s_j)``, ``alpha = l / R``::
 
@@ -46,6 +46,7 @@ from typing import NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
+from ..core.contact import tangential_overlap_rate
 from ..core.grains import masses
 from ..core.network import (
     F_TOL,
@@ -54,7 +55,6 @@ from ..core.network import (
     contact_network,
     min_contacts,
 )
-from ..dem.engine import Engine
 
 #: matrix variants (module docstring)
 VARIANTS = ("leiden", "full", "unstressed")
@@ -185,13 +185,10 @@ def dynamical_matrix(packing, variant="leiden", friction="packing", mobilized="s
                          f"(fewer than {need} force-bearing contacts): there is no rigid network "
                          "to analyse")
     rotations = net.rotations
-    table = contact_table(packing, rotations)
-    sel = net.contacts
-    i, j = (net.index[packing.contact_pairs[sel, k]] for k in (0, 1))
-    n = table["normal"][sel]
-    t = np.stack([-n[:, 1], n[:, 0]], axis=1)
-    r = table["distance"][sel]
-    f_n, k_n = table["f_n"][sel], table["k_n"][sel]
+    c = contact_table(packing, rotations).select(net.contacts)
+    i, j = (net.index[c.pairs[:, k]] for k in (0, 1))
+    n, t, r = c.normal, c.tangent(), c.distance
+    f_n, k_n = c.f_n, c.k_n
     zero, zero2 = np.zeros(len(r)), np.zeros_like(n)
     g_n = _vector(-n, zero, n, zero)
     g_t = _vector(-t, zero, t, zero)
@@ -200,27 +197,27 @@ def dynamical_matrix(packing, variant="leiden", friction="packing", mobilized="s
         blocks -= _outer(f_n / r, g_t, g_t)
     if rotations:
         radii = packing.radii
-        ri, rj = radii[packing.contact_pairs[sel, 0]], radii[packing.contact_pairs[sel, 1]]
-        lever, rate = table["lever"][sel], table["lever_rate"][sel]
-        k_t = table["k_t"][sel].copy()
+        ri, rj = radii[c.pairs[:, 0]], radii[c.pairs[:, 1]]
+        lever, rate = c.lever, c.lever_rate
+        k_t = c.k_t.copy()
         if mobilized == "slip":
-            k_t[net.mobilized[sel]] = 0.0
+            k_t[net.mobilized[net.contacts]] = 0.0
         g_xi = _vector(-t, -lever[:, 0] / ri, t, -lever[:, 1] / rj)
         blocks += _outer(k_t, g_xi, g_xi)
-        f_t = table["f_t"][sel]
+        f_t = c.f_t
         if variant == "full":
             blocks += _outer(f_t / r, g_n, g_t)
             blocks += _outer(f_t, _vector(zero2, rate[:, 0] / ri, zero2, rate[:, 1] / rj), g_n)
             if packing.law.tangential == "mindlin":
-                blocks += _outer(f_t / (2.0 * table["overlap"][sel]), g_xi, g_n)
+                blocks += _outer(tangential_overlap_rate(f_t, c.overlap), g_xi, g_n)
         d = 3
     else:
         keep = [0, 1, 3, 4]  # drop the rotational entries
         blocks = blocks[:, keep][:, :, keep]
         d = 2
     dof = np.concatenate([d * i[:, None] + np.arange(d), d * j[:, None] + np.arange(d)], axis=1)
-    force_j = f_n[:, None] * n + (f_t[:, None] * t if rotations else 0.0)
-    pieces = ContactBlocks(blocks=blocks, dof=dof, branch=r[:, None] * n, force=force_j)
+    force_j = c.force() if rotations else f_n[:, None] * n
+    pieces = ContactBlocks(blocks=blocks, dof=dof, branch=c.branch(), force=force_j)
     size = d * net.n_grains
     rows = np.broadcast_to(dof[:, :, None], blocks.shape).ravel()
     cols = np.broadcast_to(dof[:, None, :], blocks.shape).ravel()
@@ -235,22 +232,16 @@ def dynamical_matrix(packing, variant="leiden", friction="packing", mobilized="s
 
 
 def contact_table(packing, rotations):
-    """Per-contact data of the packing from one evaluation of the engine's force kernel.
-
-    With ``rotations`` on a frictionless packing (mu = 0+), the kernel is run with the packing's
-    law at mu = inf, so that it reports the tangential stiffness and lever arms of its springs;
-    the stored tangential forces are zero, so the forces are unchanged.  Rows follow
+    """The packing's :class:`~fricjam.core.contacts.Contacts`, rows following
     ``packing.contact_pairs``.
+
+    With ``rotations`` on a frictionless packing (mu = 0+), the contact law is evaluated at
+    mu = inf, so that it reports the tangential stiffness and lever arms of its springs; the
+    stored tangential forces are zero, so the forces are unchanged.
     """
-    law = packing.law
-    if rotations and not law.frictional:
-        law = replace(law, mu=math.inf)
-    engine = Engine.from_packing(packing.replace(law=law))
-    table = engine.contacts()
-    if not np.array_equal(table["pairs"], packing.contact_pairs):
-        raise ValueError("the packing's contact list does not match its positions and radii "
-                         "(was it modified after preparation?)")
-    return table
+    if rotations and not packing.law.frictional:
+        return packing.evaluate_contacts(replace(packing.law, mu=math.inf))
+    return packing.contacts
 
 
 def _vector(u_i, s_i, u_j, s_j):

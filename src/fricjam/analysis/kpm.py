@@ -39,6 +39,7 @@ from numba import prange
 
 from .._jit import njit_parallel
 from .dynamical import N_TRANSLATIONS
+from .slicing import lanczos_start
 
 #: default number of Chebyshev moments and of random vectors
 MOMENTS = 1024
@@ -165,7 +166,7 @@ def spectral_bounds(d, margin=MARGIN, tol=1e-6):
     :func:`kpm_moments` refuse the packing.
     """
     top = float(spla.eigsh(d, k=1, which="LA", tol=tol, ncv=min(d.shape[0] - 1, 24),
-                           return_eigenvectors=False)[0])
+                           v0=lanczos_start(d.shape[0]), return_eigenvectors=False)[0])
     return -1e-2 * margin * top, top * (1.0 + margin)
 
 

@@ -44,6 +44,8 @@ import scipy.sparse.linalg as spla
 
 from ..core.store import jsonable
 from .dynamical import N_TRANSLATIONS, dynamical_matrix
+from .kpm import kpm_spectrum
+from .slicing import eigenvalues_below, lanczos_start
 
 #: largest matrix solved densely at all (N = 5000 grains with rotations)
 DENSE_MAX_DOF = 15000
@@ -250,13 +252,9 @@ def vibrational_modes(packing, variant="leiden", friction="packing", mobilized="
         "network": dm.network.summary(), "method": method,
     })
     if method == "kpm":
-        from .kpm import kpm_spectrum
-
         return kpm_spectrum(d, n_moments, n_vectors, resolution, seed, meta, norm)
     cut = None
     if method == "slice":
-        from .slicing import eigenvalues_below
-
         cut = float(omega_max) ** 2
         lam = eigenvalues_below(d, cut, progress=progress)
         imag, vec = np.zeros_like(lam), None
@@ -329,11 +327,13 @@ def _sparse(d, symmetric, k, vectors):
     # two translational zero modes do not make the factorization singular
     sigma = -1e-6 * float(np.mean(d.diagonal()))
     if symmetric:
-        out = spla.eigsh(d.tocsc(), k=k, sigma=sigma, which="LM", return_eigenvectors=vectors)
+        out = spla.eigsh(d.tocsc(), k=k, sigma=sigma, which="LM", v0=lanczos_start(d.shape[0]),
+                         return_eigenvectors=vectors)
         lam, vec = out if vectors else (out, None)
         order = np.argsort(lam)
         return lam[order], np.zeros(k), None if vec is None else vec[:, order]
-    out = spla.eigs(d.tocsc(), k=k, sigma=sigma, which="LM", return_eigenvectors=vectors)
+    out = spla.eigs(d.tocsc(), k=k, sigma=sigma, which="LM", v0=lanczos_start(d.shape[0]),
+                    return_eigenvectors=vectors)
     lam, vec = out if vectors else (out, None)
     return _sorted(lam, vec)
 

@@ -34,6 +34,12 @@ SINGULAR_TOL = 1e-12
 SLICE_K = 160
 
 
+def lanczos_start(n):
+    """The start vector of every Lanczos/Arnoldi run of fricjam, shape (n,): fixed pseudo-random
+    entries, so that the same matrix gives the same bits (ARPACK's own start is random)."""
+    return np.random.default_rng(20070202).uniform(-1.0, 1.0, n)
+
+
 def _norm(d):
     return float(abs(d).sum(axis=1).max())
 
@@ -118,7 +124,7 @@ def eigenvalues_below(d, lam_cut, k=SLICE_K, progress=None):
         offset = 0.0 if width is None else 0.4 * width
         for _ in range(12):
             sigma = a + offset
-            vals = np.sort(spla.eigsh(dc, k=kk, sigma=sigma, which="LM",
+            vals = np.sort(spla.eigsh(dc, k=kk, sigma=sigma, which="LM", v0=lanczos_start(n),
                                       return_eigenvectors=False))
             r = float(np.max(np.abs(vals - sigma)))
             if sigma - r > a:  # a gap below: move the shift down

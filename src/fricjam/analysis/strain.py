@@ -34,6 +34,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..core.contact import overlap_at_pressure
 from ..core.network import MOBILIZED_TOL, contact_network, force_bearing
 from ..core.store import jsonable
 from ..dem.engine import Engine
@@ -109,7 +110,7 @@ class StrainResponse:
 
 def default_eps(pressure):
     """A thousandth of the typical overlap, 1e-3 (1.4 p)^(2/3)."""
-    return 1e-3 * (1.4 * pressure) ** (2.0 / 3.0)
+    return 1e-3 * overlap_at_pressure(pressure)
 
 
 def strain_experiment(packing, eps=None, *, mobilized="stick", tolerances=None, law=None,
@@ -197,13 +198,13 @@ def strain_experiment(packing, eps=None, *, mobilized="stick", tolerances=None, 
             stresses[name, sign] = engine.stress(c)
             changed += len(keys0 ^ _network_keys(packing.n, c, net.rattler))
             if not law.frictional:
-                over = np.zeros(len(c["f_n"]), dtype=bool)
+                over = np.zeros(len(c.f_n), dtype=bool)
             elif mobilized == "stick":  # past the cap, not counting the held mobilized contacts
-                over = (np.abs(c["f_t"]) > law.mu * c["f_n"]) & ~_in(c["pairs"], mob, packing.n)
+                over = (np.abs(c.f_t) > law.mu * c.f_n) & ~_in(c.pairs, mob, packing.n)
             else:  # newly at the cap
-                over = _in(c["pairs"], _at_cap(c, law), packing.n) & ~_in(c["pairs"], at_cap0, packing.n)
+                over = _in(c.pairs, _at_cap(c, law), packing.n) & ~_in(c.pairs, at_cap0, packing.n)
             # only contacts of the network count (a rattler's contact may carry 1e-10 <f_n>)
-            network = force_bearing(c["f_n"]) & ~net.rattler[c["pairs"]].any(axis=1)
+            network = force_bearing(c.f_n) & ~net.rattler[c.pairs].any(axis=1)
             slide = max(slide, int((over & network).sum()))
             worst = max(worst, res["force_residual"])
             steps += engine.steps
@@ -230,13 +231,13 @@ def _at_cap(c, law):
     """Pairs (C', 2) of the contacts of table ``c`` at their Coulomb cap."""
     if not law.frictional or math.isinf(law.mu):
         return np.zeros((0, 2), dtype=np.int64)
-    return c["pairs"][np.abs(c["f_t"]) >= (1 - 1e-12) * law.mu * c["f_n"]]
+    return c.pairs[np.abs(c.f_t) >= (1 - 1e-12) * law.mu * c.f_n]
 
 
 def _network_keys(n, c, rattler):
     """Force-bearing contacts between non-rattlers of a contact table, as keys i N + j."""
-    keep = force_bearing(c["f_n"]) & ~(rattler[c["pairs"][:, 0]] | rattler[c["pairs"][:, 1]])
-    return set((c["pairs"][keep, 0] * n + c["pairs"][keep, 1]).tolist())
+    keep = force_bearing(c.f_n) & ~(rattler[c.pairs[:, 0]] | rattler[c.pairs[:, 1]])
+    return set((c.pairs[keep, 0] * n + c.pairs[keep, 1]).tolist())
 
 
 def _in(pairs, subset, n):

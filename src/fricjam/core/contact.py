@@ -42,6 +42,8 @@ import math
 from dataclasses import asdict, dataclass
 from typing import NamedTuple
 
+import numpy as np
+
 from .._jit import njit
 
 #: Tangential update rules, by name, with their kernel codes.
@@ -145,6 +147,31 @@ class ContactLaw:
     def to_dict(self):
         """Plain-dict form (for file metadata); ``mu = inf`` is kept as a float."""
         return asdict(self)
+
+
+def overlap_at_pressure(p):
+    """Typical Hertz overlap at pressure p, delta ~ (1.4 p)^(2/3) [<D>] (``physics.md`` 3: a mean
+    grain's contacts carrying the pressure, with E_eff = 1 and <D> = 1)."""
+    return (1.4 * p) ** (2.0 / 3.0)
+
+
+def contact_frequency(p):
+    """Typical contact frequency at pressure p, w0 = sqrt(k / m) ~ 1.5 p^(1/6) [1 / t0]
+    (``physics.md`` 3: k ~ 1.1 p^(1/3) at the overlap of :func:`overlap_at_pressure`)."""
+    return 1.5 * p ** (1.0 / 6.0)
+
+
+def contact_radius(delta, r_i, r_j):
+    """Hertz contact radius a = sqrt(R* delta), R* = R_i R_j / (R_i + R_j) [length] (numpy arrays
+    or floats; :func:`hertz` computes the same inside the kernels)."""
+    return np.sqrt(delta * r_i * r_j / (r_i + r_j))
+
+
+def tangential_overlap_rate(f_t, delta):
+    """d f_t / d delta at a fixed tangential displacement, for the ``"mindlin"`` rule: f_t = -k_t xi
+    with k_t proportional to the contact radius sqrt(R* delta), so d f_t / d delta = f_t / (2 delta)
+    (the ``full`` dynamical matrix's extra term; numpy arrays or floats)."""
+    return f_t / (2.0 * delta)
 
 
 def _as_float(name, value):

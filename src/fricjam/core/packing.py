@@ -11,6 +11,7 @@ Its file (HDF5, ``format = "fricjam-packing"``, schema :data:`SCHEMA`): root att
 import json
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
+from functools import cached_property
 from pathlib import Path
 
 import h5py
@@ -18,6 +19,7 @@ import numpy as np
 
 from . import box as _box
 from .contact import ContactLaw
+from .contacts import evaluate_contacts
 from .network import contact_network
 from .store import atomic_write, jsonable, open_checked
 
@@ -188,6 +190,28 @@ class Packing:
     @property
     def converged(self):
         return self.convergence.converged
+
+    @cached_property
+    def contacts(self):
+        """The :class:`~fricjam.core.contacts.Contacts` of the stored state under its own law (one
+        evaluation of the force kernel, rows following ``contact_pairs``)."""
+        return self.evaluate_contacts()
+
+    def evaluate_contacts(self, law=None):
+        """The contacts of the stored state under ``law`` (default: the packing's own), e.g. a
+        frictionless packing's springs at mu = inf.
+
+        Raises
+        ------
+        ValueError
+            If a stored contact does not overlap: the arrays were modified after preparation.
+        """
+        c = evaluate_contacts(self.positions, self.radii, self.cell, law or self.law,
+                              self.contact_pairs, self.contact_history, self.shape)
+        if len(c) != len(self.contact_pairs):
+            raise ValueError("the packing's contact list does not match its positions and radii "
+                             "(was it modified after preparation?)")
+        return c
 
     @property
     def z_all(self):

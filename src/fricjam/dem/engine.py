@@ -14,23 +14,11 @@ import numpy as np
 from .._jit import njit
 from ..core import box as _box
 from ..core.contact import N_HISTORY, ContactLaw
+from ..core.contacts import evaluate_contacts
 from ..core.forces import (
     N_BUFFER,
     N_RECORD,
     NO_STRAIN,
-    R_DELTA,
-    R_FN,
-    R_FT,
-    R_KN,
-    R_KT,
-    R_LAM_I,
-    R_LAM_J,
-    R_LI,
-    R_LJ,
-    R_NX,
-    R_NY,
-    R_R,
-    R_SLIDE,
     contact_forces,
     elastic_energy,
     incidence,
@@ -507,48 +495,21 @@ class Engine:
         return float(np.pi * np.sum(self.radii**2) / self.area)
 
     def contacts(self):
-        """Table of the current contacts (overlapping pairs), evaluated without changing state.
+        """The current contacts (overlapping pairs of the neighbour list), evaluated without
+        changing state (:func:`fricjam.core.contacts.evaluate_contacts`).
 
         Returns
         -------
-        dict of ndarray
-            ``pairs`` (C, 2), ``overlap``, ``f_n``, ``f_t``, ``k_n``, ``k_t``, ``normal`` (C, 2),
-            ``distance``, ``lever`` (C, 2) (l_i, l_j), ``lever_rate`` (C, 2) (d l_i / d r,
-            d l_j / d r), ``sliding``, ``history`` (C, 3), each over contacts.  Lever arms and
-            ``k_t`` are zero for a frictionless law.
+        Contacts
         """
         k = int(self.sc[S_NPAIRS])
-        hist = self.hist[:k].copy()
-        f, t, s = np.zeros_like(self.force), np.zeros_like(self.torque), np.zeros_like(self.stiff)
-        rec = np.zeros((k, N_RECORD))
-        contact_forces(self.pos, np.zeros_like(self.du), np.zeros_like(self.dth), NO_STRAIN, self.radii,
-                       self.cell, self.cell_inv, self.pi[:k], self.pj[:k], k, hist,
-                       self.law.params(), self.inv_ci, f, t, s, True, rec)
-        sel = rec[:, R_DELTA] > 0
-        return {
-            "pairs": np.stack([self.pi[:k][sel], self.pj[:k][sel]], axis=1),
-            "overlap": rec[sel, R_DELTA],
-            "f_n": rec[sel, R_FN],
-            "f_t": rec[sel, R_FT],
-            "k_n": rec[sel, R_KN],
-            "k_t": rec[sel, R_KT],
-            "normal": rec[sel][:, [R_NX, R_NY]],
-            "distance": rec[sel, R_R],
-            "lever": rec[sel][:, [R_LI, R_LJ]],
-            "lever_rate": rec[sel][:, [R_LAM_I, R_LAM_J]],
-            "sliding": rec[sel, R_SLIDE] > 0,
-            "history": hist[sel],
-        }
+        pairs = np.stack([self.pi[:k], self.pj[:k]], axis=1)
+        return evaluate_contacts(self.pos, self.radii, self.cell, self.law, pairs, self.hist[:k],
+                                 self.shape)
 
     def stress(self, contacts=None):
-        """Contact stress tensor sigma_ab = (1/A) sum_c F_a r_b, compression positive, (2, 2)
-        [force / length], with F = f_n n + f_t t the force on j and r the branch vector i -> j."""
-        c = self.contacts() if contacts is None else contacts
-        n = c["normal"]
-        t = np.stack([-n[:, 1], n[:, 0]], axis=1)
-        f = c["f_n"][:, None] * n + c["f_t"][:, None] * t
-        rvec = c["distance"][:, None] * n
-        return f.T @ rvec / self.area
+        """Contact stress tensor (:meth:`fricjam.core.contacts.Contacts.stress`), (2, 2)."""
+        return (self.contacts() if contacts is None else contacts).stress(self.area)
 
 
 @njit

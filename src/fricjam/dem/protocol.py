@@ -61,22 +61,13 @@ import time
 import numpy as np
 
 from .._version import __version__
-from ..core.contact import hertz
+from ..core.contact import contact_frequency, hertz, overlap_at_pressure
 from ..core.grains import masses
 from ..core.network import force_bearing, rattlers
 from ..core.packing import Convergence, Packing
 from .engine import NonFiniteError
 from .integrate import INFLATE_RAMP, MODE_FIRE, MODE_MD, Control
 from .settings import Tolerances
-
-
-def _w0(p):
-    return 1.5 * p ** (1.0 / 6.0)
-
-
-def target_overlap(p):
-    """Typical contact overlap at pressure p, delta_t = (1.4 p)^(2/3) [<D>] (``physics.md`` 3)."""
-    return (1.4 * p) ** (2.0 / 3.0)
 
 
 def _control(engine, protocol, p_target, law, mode, inflate, p_drive=None):
@@ -87,13 +78,13 @@ def _control(engine, protocol, p_target, law, mode, inflate, p_drive=None):
     docstring); the drag and the time-step floor always follow the target.
     """
     s = engine.scale
-    w0 = _w0(p_target) / s  # 1 / time in current units (t0 grows with <D> = s)
+    w0 = contact_frequency(p_target) / s  # 1 / time in current units (t0 grows with <D> = s)
     gamma = (protocol.gamma / s if protocol.gamma is not None else protocol.gamma_factor * w0)
     gamma_r = protocol.gamma_rot / s if protocol.gamma_rot is not None else gamma
-    delta_t = target_overlap(p_target)
+    delta_t = overlap_at_pressure(p_target)
     p_drive = p_target if p_drive is None else p_drive
     rate_slow = protocol.rate_slow if protocol.rate_slow is not None else \
-        protocol.slow_factor * target_overlap(p_drive) * _w0(p_drive)
+        protocol.slow_factor * overlap_at_pressure(p_drive) * contact_frequency(p_drive)
     # stiffness floor for dt in the dilute state: a mean grain (R = s/2, R* = s/4) with 4 contacts
     # at the target overlap, from the contact law itself
     m = masses(np.array([0.5 * s]), engine.shape, engine.density)[0][0]
@@ -108,7 +99,7 @@ def _control(engine, protocol, p_target, law, mode, inflate, p_drive=None):
                    rate_fast=protocol.rate_fast, rate_slow=rate_slow,
                    fire_nmin=20, fire_finc=1.1, fire_fdec=0.5, fire_alpha0=0.25, fire_falpha=0.99,
                    inflation=INFLATE_RAMP, p_slow=protocol.p_slow,
-                   grow_max=protocol.grow_max * target_overlap(p_drive), fire_dtmin=0.02,
+                   grow_max=protocol.grow_max * overlap_at_pressure(p_drive), fire_dtmin=0.02,
                    fire_backtrack=True,
                    fire_delay=True)
 
@@ -125,20 +116,20 @@ def residuals(engine, p_target, frictional, contacts=None):
     """
     c = engine.contacts() if contacts is None else contacts
     n = engine.n
-    if len(c["f_n"]) == 0:
+    if len(c.f_n) == 0:
         return {"pressure_error": 1.0, "force_residual": math.inf, "torque_residual": math.inf,
                 "kinetic": math.inf, "rattlers": n, "network": frozenset()}
-    rat = rattlers(n, c["pairs"], c["f_n"], frictional)
+    rat = rattlers(n, c.pairs, c.f_n, frictional)
     live = ~rat
-    bearing = force_bearing(c["f_n"]) & live[c["pairs"][:, 0]] & live[c["pairs"][:, 1]]
-    fmean = float(c["f_n"][bearing].mean()) if bearing.any() else float(c["f_n"].mean())
+    bearing = force_bearing(c.f_n) & live[c.pairs[:, 0]] & live[c.pairs[:, 1]]
+    fmean = float(c.f_n[bearing].mean()) if bearing.any() else float(c.f_n.mean())
     rmean = float(engine.radii.mean())
-    dmean = float(c["overlap"][bearing].mean()) if bearing.any() else float(c["overlap"].mean())
+    dmean = float(c.overlap[bearing].mean()) if bearing.any() else float(c.overlap.mean())
     fnet = np.sqrt(np.sum(engine.force[live] ** 2, axis=1)) if live.any() else np.zeros(1)
     tnet = np.abs(engine.torque[live]) if live.any() else np.zeros(1)
     m = engine.masses[live]
     ke = 0.5 * (np.sum(m[:, None] * engine.vel[live] ** 2) + np.sum(engine.inertia[live] * engine.omega[live] ** 2))
-    keys = c["pairs"][bearing, 0] * n + c["pairs"][bearing, 1]
+    keys = c.pairs[bearing, 0] * n + c.pairs[bearing, 1]
     return {
         "pressure_error": abs(engine.pressure / p_target - 1.0),
         "force_residual": float(fnet.max(initial=0.0)) / fmean,
@@ -398,9 +389,9 @@ class Preparation:
         if jammed:
             y = e.pressure ** (2.0 / 3.0)
             c = e.contacts()
-            bearing = force_bearing(c["f_n"])
-            delta = c["overlap"][bearing].mean()
-            rsum = (e.radii[c["pairs"][bearing, 0]] + e.radii[c["pairs"][bearing, 1]]).mean()
+            bearing = force_bearing(c.f_n)
+            delta = c.overlap[bearing].mean()
+            rsum = (e.radii[c.pairs[bearing, 0]] + e.radii[c.pairs[bearing, 1]]).mean()
             slope = y * rsum / delta  # affine estimate of dy / d ln s (y ~ delta)
             if r["relaxed"]:
                 ls0, y0 = r["relaxed"][-1]
@@ -416,7 +407,7 @@ class Preparation:
             step = max(y_target - y, -0.5 * y) / slope
         else:
             r["relaxed"] = []  # the secant must not span an unjamming
-            step = target_overlap(self.p_target)
+            step = overlap_at_pressure(self.p_target)
         # the last up-step fell short: it unjammed the packing, or its relaxation ate more than
         # half of the pressure rise it aimed at; the next is twice as long, up to 16 target
         # overlaps (a jump far past jamming has to be deflated back, and a frictional packing
@@ -424,7 +415,7 @@ class Preparation:
         short = r["up"] > 0 and (not jammed or (not above and r["aim"] is not None and before
                                                  is not None and y - before < 0.5 * r["aim"]))
         if step > 0 and short:
-            step = max(step, min(2.0 * r["up"], 16 * target_overlap(self.p_target)))
+            step = max(step, min(2.0 * r["up"], 16 * overlap_at_pressure(self.p_target)))
         new, clipped = ls + step, None
         for side, beyond in (("hi", lambda b: new >= b), ("lo", lambda b: new <= b)):
             bound = r[side]
@@ -516,9 +507,9 @@ def to_packing(e, prep, p_target, seed, meta):
         recoveries=int(r["recoveries"]), stages=stages)
     return Packing(
         positions=final.pos, radii=final.radii, cell=final.cell, angles=final.theta,
-        velocities=final.vel, angular_velocities=final.omega, contact_pairs=c["pairs"],
-        overlap=c["overlap"], f_n=c["f_n"], f_t=c["f_t"], k_n=c["k_n"], k_t=c["k_t"],
-        contact_history=c["history"], law=e.law, shape=e.shape, density=e.density,
+        velocities=final.vel, angular_velocities=final.omega, contact_pairs=c.pairs,
+        overlap=c.overlap, f_n=c.f_n, f_t=c.f_t, k_n=c.k_n, k_t=c.k_t,
+        contact_history=c.history, law=e.law, shape=e.shape, density=e.density,
         pressure_target=float(p_target), pressure=final.pressure, phi=final.packing_fraction(),
         stress=final.stress(c), seed=int(seed),
         protocol={k: v for k, v in meta.items() if k != "tolerances"}, convergence=conv,

@@ -22,19 +22,12 @@ import time
 
 import numpy as np
 
-from ..core.contact import hertz
+from ..core.contact import contact_frequency, hertz, overlap_at_pressure
 from ..core.grains import masses
 from ..core.network import force_bearing
 from .engine import NonFiniteError
 from .integrate import MODE_FIRE, MODE_MD, Control
-from .protocol import (
-    _w0,
-    is_balanced,
-    is_converged,
-    residuals,
-    target_overlap,
-    to_packing,
-)
+from .protocol import is_balanced, is_converged, residuals, to_packing
 
 #: Protocol defaults of this recipe (the fields that protocol 2 changed)
 
@@ -42,12 +35,12 @@ from .protocol import (
 def _control(engine, protocol, p_target, law, mode, inflate):
     """fricjam 0.1's kernel control: switch inflation, FIRE 1.0."""
     s = engine.scale
-    w0 = _w0(p_target) / s
+    w0 = contact_frequency(p_target) / s
     gamma = (protocol.gamma / s if protocol.gamma is not None else protocol.gamma_factor * w0)
     gamma_r = protocol.gamma_rot / s if protocol.gamma_rot is not None else gamma
-    delta_t = target_overlap(p_target)
+    delta_t = overlap_at_pressure(p_target)
     rate_slow = protocol.rate_slow if protocol.rate_slow is not None else \
-        protocol.slow_factor * delta_t * _w0(p_target)
+        protocol.slow_factor * delta_t * contact_frequency(p_target)
     m = masses(np.array([0.5 * s]), engine.shape, engine.density)[0][0]
     k = hertz(delta_t * s, 0.25 * s, law.params())[1]
     rate_floor = 4 * k * (1 + law.kt_ratio * engine.inv_ci) / m
@@ -158,10 +151,10 @@ class Fricjam1:
     def _next_log_scale(self, history):
         ls, lp = history[-1]
         c = self.engine.contacts()
-        bearing = force_bearing(c["f_n"])
-        delta = c["overlap"][bearing].mean()
-        rsum = (self.engine.radii[c["pairs"][bearing, 0]] +
-                self.engine.radii[c["pairs"][bearing, 1]]).mean()
+        bearing = force_bearing(c.f_n)
+        delta = c.overlap[bearing].mean()
+        rsum = (self.engine.radii[c.pairs[bearing, 0]] +
+                self.engine.radii[c.pairs[bearing, 1]]).mean()
         slope = 1.5 * rsum / delta  # affine estimate of d ln p / d ln s (p ~ delta^(3/2))
         if len(history) >= 2:
             ls0, lp0 = history[-2]

@@ -75,12 +75,12 @@ def gsd_frame(positions, radii, cell, angles, pairs, *, velocities=None, masses=
 def engine_frame(engine, stage=None):
     """One GSD frame of an engine's current state (see the module docstring)."""
     c = engine.contacts()
-    log = {"bonds/f_n": c["f_n"], "bonds/f_t": c["f_t"], "bonds/overlap": c["overlap"],
-           "bonds/sliding": c["sliding"].astype(np.uint8),
+    log = {"bonds/f_n": c.f_n, "bonds/f_t": c.f_t, "bonds/overlap": c.overlap,
+           "bonds/sliding": c.sliding.astype(np.uint8),
            "fricjam/pressure": np.array([engine.pressure]),
            "fricjam/phi": np.array([engine.packing_fraction()]),
            "fricjam/stage": np.array([STAGES.index(stage) if stage in STAGES else -1])}
-    return gsd_frame(engine.pos, engine.radii, engine.cell, engine.theta, c["pairs"],
+    return gsd_frame(engine.pos, engine.radii, engine.cell, engine.theta, c.pairs,
                      velocities=engine.vel, masses=engine.masses, inertia=engine.inertia,
                      step=engine.steps, log=log)
 

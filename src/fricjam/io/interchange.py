@@ -161,10 +161,10 @@ def packing_from_geometry(positions, radii, cell, law=None, f_n=None, f_t=None, 
     force) are the contact forces of another code: the pairs must be the overlapping ones, the
     stored f_n are the dumped ones, and ``protocol["normal_force_mismatch"]`` is their largest
     relative difference from fricjam's Hertz force."""
-    from dataclasses import asdict
+    from dataclasses import asdict, replace
 
     from .._version import __version__
-    from ..core.contact import H_A, H_FT, N_HISTORY, ContactLaw
+    from ..core.contact import H_A, H_FT, N_HISTORY, ContactLaw, contact_radius
     from ..core.packing import Convergence, Packing
     from ..dem.engine import Engine
     from ..dem.protocol import residuals
@@ -176,7 +176,7 @@ def packing_from_geometry(positions, radii, cell, law=None, f_n=None, f_t=None, 
     c = e.contacts()
     mismatch = 0.0
     if pairs is not None:
-        key = c["pairs"][:, 0] * len(radii) + c["pairs"][:, 1]
+        key = c.pairs[:, 0] * len(radii) + c.pairs[:, 1]
         given = pairs[:, 0] * len(radii) + pairs[:, 1]
         where = {k: i for i, k in enumerate(given)}
         missing = [k for k in key if k not in where]
@@ -186,17 +186,16 @@ def packing_from_geometry(positions, radii, cell, law=None, f_n=None, f_t=None, 
                              f"pairs of the positions ({len(key)}; {len(missing)} missing, "
                              f"{len(extra)} not overlapping)")
         idx = np.array([where[k] for k in key], dtype=int)
-        mismatch = float(np.max(np.abs(f_n[idx] - c["f_n"]) / c["f_n"])) if len(idx) else 0.0
+        mismatch = float(np.max(np.abs(f_n[idx] - c.f_n) / c.f_n)) if len(idx) else 0.0
         if law.frictional and f_t is not None:  # continue the dumped springs in fricjam's engine
             hist = np.zeros((len(idx), N_HISTORY))
             hist[:, H_FT] = f_t[idx]
-            hist[:, H_A] = np.sqrt(c["overlap"] * radii[c["pairs"][:, 0]] * radii[c["pairs"][:, 1]]
-                                   / (radii[c["pairs"][:, 0]] + radii[c["pairs"][:, 1]]))
+            hist[:, H_A] = contact_radius(c.overlap, radii[c.pairs[:, 0]], radii[c.pairs[:, 1]])
             e = Engine(positions, radii, cell, law, shape=shape, density=density,
-                       pairs=c["pairs"], history=hist)
+                       pairs=c.pairs, history=hist)
             e.evaluate()
             c = e.contacts()
-        c["f_n"] = f_n[idx]
+        c = replace(c, f_n=f_n[idx])  # the dumped forces, beside fricjam's own mismatch
     tol = Tolerances()
     res = residuals(e, 1.0, law.frictional, c)
     ok = res["force_residual"] < tol.force and res["torque_residual"] < tol.torque
@@ -208,8 +207,8 @@ def packing_from_geometry(positions, radii, cell, law=None, f_n=None, f_t=None, 
     n = len(radii)
     return Packing(positions=e.pos, radii=e.radii, cell=e.cell, angles=np.zeros(n),
                    velocities=np.zeros((n, 2)), angular_velocities=np.zeros(n),
-                   contact_pairs=c["pairs"], overlap=c["overlap"], f_n=c["f_n"], f_t=c["f_t"],
-                   k_n=c["k_n"], k_t=c["k_t"], contact_history=c["history"], law=law,
+                   contact_pairs=c.pairs, overlap=c.overlap, f_n=c.f_n, f_t=c.f_t,
+                   k_n=c.k_n, k_t=c.k_t, contact_history=c.history, law=law,
                    shape=shape, density=float(density), pressure_target=e.pressure, pressure=e.pressure,
                    phi=e.packing_fraction(), stress=e.stress(c), seed=0,
                    protocol={"imported": source, "normal_force_mismatch": mismatch},

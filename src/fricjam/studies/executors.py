@@ -26,12 +26,26 @@ parameters), so every executor gives the same files.
 import concurrent.futures as cf
 import multiprocessing as mp
 import os
+from contextlib import contextmanager
+
+#: the thread counts a worker process is started with (one numba and one BLAS thread each)
+THREAD_VARIABLES = ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
-def set_single_threaded():
-    """One numba thread and one BLAS thread per worker process (set before they start)."""
-    for var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ[var] = "1"
+@contextmanager
+def single_threaded():
+    """Within the block, processes started inherit one numba and one BLAS thread; the caller's
+    environment is restored after it (numba refuses a thread count that changes under it)."""
+    saved = {var: os.environ.get(var) for var in THREAD_VARIABLES}
+    os.environ.update({var: "1" for var in THREAD_VARIABLES})
+    try:
+        yield
+    finally:
+        for var, value in saved.items():
+            if value is None:
+                os.environ.pop(var, None)
+            else:
+                os.environ[var] = value
 
 
 class LocalExecutor:
@@ -48,9 +62,9 @@ class LocalExecutor:
         tasks = list(tasks)
         if not tasks:
             return
-        set_single_threaded()  # inherited by the spawned workers
         with cf.ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn")) as pool:
-            futures = [pool.submit(fn, t, str(root)) for t in tasks]
+            with single_threaded():  # the workers are spawned by these submits
+                futures = [pool.submit(fn, t, str(root)) for t in tasks]
             for f in cf.as_completed(futures):
                 yield f.result()
 
