@@ -61,30 +61,23 @@ def packing_filename(n, mu, pressure, seed):
 
 
 class Progress:
-    """Live status line on a terminal, a log line every few seconds otherwise."""
+    """The preparation's progress (stage, steps, p / p_target, force residual) as a tqdm status:
+    live on a terminal, a line every few seconds in a log."""
 
     def __init__(self, stream=sys.stderr, every=5.0, label=""):
-        self.stream, self.every, self.label = stream, every, label
-        self.tty = hasattr(stream, "isatty") and stream.isatty()
-        self.last = 0.0
+        from tqdm import tqdm
+
+        tty = hasattr(stream, "isatty") and stream.isatty()
+        self.bar = tqdm(file=stream, unit="step", unit_scale=True, desc=label.strip() or None,
+                        mininterval=0.2 if tty else every, dynamic_ncols=True)
 
     def __call__(self, stage, steps, pressure, p_target, residual):
-        now = time.monotonic()
-        if not self.tty and now - self.last < self.every:
-            return
-        self.last = now
-        line = (f"{self.label}[{stage:>7}] step {steps:>9,d}  p/p_target {pressure / p_target:9.4f}  "
-                f"max|F|/(p<D>) {residual:8.2e}")
-        if self.tty:
-            self.stream.write("\r" + line)
-        else:
-            self.stream.write(line + "\n")
-        self.stream.flush()
+        self.bar.set_postfix_str(f"{stage} p/p_target {pressure / p_target:.4f} "
+                                 f"max|F|/(p<D>) {residual:.2e}", refresh=False)
+        self.bar.update(steps - self.bar.n)
 
     def done(self):
-        if self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
+        self.bar.close()
 
 
 def _cmd_pack(args):
@@ -232,7 +225,7 @@ def _load_inputs(files, args):
         kind = file_format(f)
         if kind == FORMAT:
             pk = load_packing(f)
-            check_converged(pk, args.force)
+            check_converged(pk, args.allow_unconverged)
             inputs.append((f, pk, None))
         elif kind == MODES_FORMAT and getattr(args, "accept_modes", False):
             inputs.append((f, None, load_modes(f)))
@@ -256,7 +249,7 @@ def _compute_modes(inputs, args):
         scale = pk.pressure ** (1 / 6)  # the options are in omega / p^(1/6)
         m = vibrational_modes(
             pk, args.variant, args.friction, args.mobilized, k=args.k, vectors=args.vectors,
-            method=args.method, force=args.force, source=str(f),
+            method=args.method, allow_unconverged=args.allow_unconverged, source=str(f),
             omega_max=None if args.omega_max is None else args.omega_max * scale,
             n_moments=args.moments, n_vectors=args.kpm_vectors,
             resolution=None if args.resolution is None else args.resolution * scale)
@@ -349,7 +342,7 @@ def _cmd_moduli(args):
         t0 = time.perf_counter()
         try:
             row = elastic_moduli(pk, args.variant, args.friction, args.mobilized,
-                                 force=args.force).summary()
+                                 allow_unconverged=args.allow_unconverged).summary()
         except FloppyNetworkError as e:
             row = {"mu": pk.mu, "pressure": pk.pressure, "error": str(e)}
         row["file"], row["wall"] = str(f), time.perf_counter() - t0
@@ -379,12 +372,12 @@ def _cmd_strain(args):
 
     pk = load_packing(args.file)
     progress = None if args.quiet else Progress(label="strain ")
-    exp = strain_experiment(pk, args.eps, mobilized=args.mobilized, force=args.force,
+    exp = strain_experiment(pk, args.eps, mobilized=args.mobilized, allow_unconverged=args.allow_unconverged,
                             progress=progress)
     if progress is not None:
         progress.done()
     try:
-        lr = elastic_moduli(pk, args.variant, mobilized="stick", force=args.force)
+        lr = elastic_moduli(pk, args.variant, mobilized="stick", allow_unconverged=args.allow_unconverged)
     except FloppyNetworkError as e:
         lr, floppy = None, str(e)
     row = exp.summary()
@@ -626,19 +619,15 @@ def _cmd_report(args):
 def _cmd_export(args):
     from .core.packing import load_packing
     from .core.store import check_output_dir
-    from .io.interchange import write_gsd, write_lammps, write_xyz
+    from .io.interchange import EXPORTERS
 
     pk = load_packing(args.file)
+    write, suffix = EXPORTERS[args.to]
     stem = str(Path(args.file).with_suffix(""))  # names may contain dots (n64_mu0.3_...)
-    out = Path(args.out) if args.out else Path(stem + {"gsd": ".gsd", "xyz": ".xyz", "lammps": ""}[args.to])
+    out = Path(args.out) if args.out else Path(stem + suffix)
     check_output_dir(out)
-    if args.to == "gsd":
-        paths = [write_gsd(pk, out)]
-    elif args.to == "xyz":
-        paths = [write_xyz(pk, out)]
-    else:
-        paths = list(write_lammps(pk, out))
-    for p in paths:
+    written = write(pk, out)
+    for p in written if isinstance(written, tuple) else [written]:
         print(f"wrote {p}")
     return 0
 
@@ -672,8 +661,8 @@ def _cmd_draw(args):
         if drawing_mode:
             if args.mode is not None and args.lowest:
                 raise ValueError("give --mode K or --lowest, not both")
-            if not (pk.converged or args.force):
-                raise ValueError(f"{str(src)!r} did not converge; --force draws its modes anyway")
+            if not (pk.converged or args.allow_unconverged):
+                raise ValueError(f"{str(src)!r} did not converge; --allow-unconverged draws its modes anyway")
             fig = draw_mode(pk, args.mode, args.lowest, args.variant, args.friction,
                             args.mobilized)
         else:
@@ -738,15 +727,19 @@ def _add_analysis_options(parser, modes=True):
                             f"modes (dense) up to {DENSE_MAX_DOF} dof, else the lowest {DEFAULT_K}")
         parser.add_argument("--vectors", action="store_true",
                             help="also compute eigenvectors: participation ratio and rotational weight")
-    parser.add_argument("--force", action="store_true", help="analyse packings that did not converge")
+    parser.add_argument("--allow-unconverged", "--force", action="store_true",
+                        help="analyse packings that did not converge (--force: the old name)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     parser.add_argument("--json", action="store_true", help="print JSON on stdout")
 
 
 def build_parser():
+    from .analysis.dynamical import VARIANTS
+    from .analysis.strain import EXPERIMENT_MOBILIZED
     from .core.contact import LEVER_ARMS, TANGENTIAL
     from .core.grains import DISTRIBUTIONS, INERTIA_FACTOR
     from .dem.settings import RECIPES, RELAX_METHODS
+    from .io.interchange import EXPORTERS
     from .studies.study import PRESETS
 
     p = argparse.ArgumentParser(prog="fricjam", description=__doc__.splitlines()[0])
@@ -832,12 +825,13 @@ def build_parser():
     st.add_argument("file", help="packing HDF5 file")
     st.add_argument("--eps", type=_positive(float, "eps"), default=None,
                     help="strain amplitude (default 1e-3 (1.4 p)^(2/3))")
-    st.add_argument("--mobilized", choices=("stick", "slide"), default="stick",
+    st.add_argument("--mobilized", choices=EXPERIMENT_MOBILIZED, default="stick",
                     help="hold fully mobilized contacts elastically (default) or let them slide")
-    st.add_argument("--variant", choices=("leiden", "full", "unstressed"), default="full",
+    st.add_argument("--variant", choices=VARIANTS, default="full",
                     help="matrix variant of the linear response printed beside (default full, "
                     "the exact linearization)")
-    st.add_argument("--force", action="store_true", help="run on a packing that did not converge")
+    st.add_argument("--allow-unconverged", "--force", action="store_true",
+                    help="run on a packing that did not converge (--force: the old name)")
     st.add_argument("--quiet", action="store_true", help="no progress display")
     st.add_argument("--json", action="store_true", help="print JSON on stdout")
     st.set_defaults(func=_cmd_strain)
@@ -939,7 +933,8 @@ def build_parser():
                     help="tangential springs (modes; as in `fricjam modes`)")
     dr.add_argument("--mobilized", choices=MOBILIZED, default="stick",
                     help="fully mobilized contacts in the matrix (modes)")
-    dr.add_argument("--force", action="store_true", help="draw modes of an unconverged packing")
+    dr.add_argument("--allow-unconverged", "--force", action="store_true",
+                    help="draw modes of an unconverged packing (--force: the old name)")
     dr.set_defaults(func=_cmd_draw)
 
     ex = sub.add_parser("export", help="write a packing as GSD, extended XYZ or LAMMPS files",
@@ -947,7 +942,7 @@ def build_parser():
                         "overlap, mobilized), extended XYZ (exact float64), or a LAMMPS data file "
                         "and input with the equivalent pair_style granular law.")
     ex.add_argument("file", help="packing HDF5 file")
-    ex.add_argument("--to", choices=("gsd", "xyz", "lammps"), required=True, help="target format")
+    ex.add_argument("--to", choices=tuple(EXPORTERS), required=True, help="target format")
     ex.add_argument("--out", default=None, help="output path (LAMMPS: prefix of .data and .in)")
     ex.set_defaults(func=_cmd_export)
     im = sub.add_parser("import", help="read extended XYZ or LAMMPS dumps into a packing file",

@@ -39,6 +39,7 @@ tangential springs, which is the Jacobian of the kernel with the Coulomb cap lif
 sets ``k_t = 0`` on them (free slip, Henkes et al. 2010), keeping the ``f_t`` terms of ``"full"``.
 """
 
+import functools
 import math
 from dataclasses import dataclass, replace
 from typing import NamedTuple
@@ -142,16 +143,30 @@ def check_options(variant, friction, mobilized):
         raise ValueError(f"mobilized must be one of {list(MOBILIZED)}, got {mobilized!r}")
 
 
-def check_converged(packing, force):
-    if not (force or packing.converged):
+def check_converged(packing, allow_unconverged):
+    """ValueError unless ``packing`` converged or ``allow_unconverged``."""
+    if not (allow_unconverged or packing.converged):
         raise ValueError(f"the packing is not converged ({packing.convergence.reason}); its "
-                         "linearization is not about a static state (pass force=True / --force "
-                         "to analyse it anyway)")
+                         "linearization is not about a static state (pass allow_unconverged=True or "
+                         "--allow-unconverged to analyse it anyway; formerly force=True, --force)")
 
 
+def unconverged_alias(function):
+    """Accept fricjam 0.1's keyword ``force`` for ``allow_unconverged``."""
+    @functools.wraps(function)
+    def wrapper(*args, **kwargs):
+        if "force" in kwargs:
+            if "allow_unconverged" in kwargs:
+                raise TypeError("give allow_unconverged or its old name force, not both")
+            kwargs["allow_unconverged"] = kwargs.pop("force")
+        return function(*args, **kwargs)
+    return wrapper
+
+
+@unconverged_alias
 def dynamical_matrix(packing, variant="leiden", friction="packing", mobilized="stick", *,
                      f_tol=F_TOL, mobilized_tol=MOBILIZED_TOL, remove_rattlers=True,
-                     force=False):
+                     allow_unconverged=False):
     """Assemble the stiffness and mass matrices of a packing.
 
     Parameters
@@ -168,7 +183,7 @@ def dynamical_matrix(packing, variant="leiden", friction="packing", mobilized="s
         Thresholds of :func:`fricjam.core.network.contact_network`.
     remove_rattlers : bool
         Exclude rattlers (default).  With False every grain and every force-bearing contact enters.
-    force : bool
+    allow_unconverged : bool
         Analyse a packing that is not converged.
 
     Returns
@@ -176,7 +191,7 @@ def dynamical_matrix(packing, variant="leiden", friction="packing", mobilized="s
     DynamicalMatrix
     """
     check_options(variant, friction, mobilized)
-    check_converged(packing, force)
+    check_converged(packing, allow_unconverged)
     net = contact_network(packing, friction, f_tol=f_tol, mobilized_tol=mobilized_tol,
                           remove_rattlers=remove_rattlers)
     if net.n_grains == 0:

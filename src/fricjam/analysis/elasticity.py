@@ -55,7 +55,7 @@ import scipy.sparse.linalg as spla
 
 from ..core.network import F_TOL, MOBILIZED_TOL
 from ..core.store import jsonable
-from .dynamical import N_TRANSLATIONS, dynamical_matrix
+from .dynamical import N_TRANSLATIONS, dynamical_matrix, unconverged_alias
 from .modes import ZERO_TOL, spectrum_edge
 
 #: unit strains of the Voigt basis (xx, yy, xy with engineering shear gamma = 1)
@@ -175,9 +175,10 @@ def moduli_from_tensor(c):
     return float(bulk), float((g1 + g2) / 2), float(g1), float(g2)
 
 
+@unconverged_alias
 def elastic_moduli(packing, variant="leiden", friction="packing", mobilized="stick", *,
                    f_tol=F_TOL, mobilized_tol=MOBILIZED_TOL, remove_rattlers=True,
-                   check_floppy=True, force=False):
+                   check_floppy=True, allow_unconverged=False):
     """Bulk and shear moduli and the elastic tensor of a packing by linear response.
 
     Parameters
@@ -195,7 +196,8 @@ def elastic_moduli(packing, variant="leiden", friction="packing", mobilized="sti
     Moduli
     """
     dm = dynamical_matrix(packing, variant, friction, mobilized, f_tol=f_tol,
-                          mobilized_tol=mobilized_tol, remove_rattlers=remove_rattlers, force=force)
+                          mobilized_tol=mobilized_tol, remove_rattlers=remove_rattlers,
+                          allow_unconverged=allow_unconverged)
     net = dm.network
     if check_floppy:
         zero, negative, bound = spectrum_edge(dm, ZERO_TOL)

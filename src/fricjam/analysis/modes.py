@@ -43,7 +43,7 @@ import scipy.linalg as la
 import scipy.sparse.linalg as spla
 
 from ..core.store import jsonable
-from .dynamical import N_TRANSLATIONS, dynamical_matrix
+from .dynamical import N_TRANSLATIONS, dynamical_matrix, unconverged_alias
 from .kpm import kpm_spectrum
 from .slicing import eigenvalues_below, lanczos_start
 
@@ -169,10 +169,12 @@ class Modes:
         }
 
 
+@unconverged_alias
 def vibrational_modes(packing, variant="leiden", friction="packing", mobilized="stick", *,
                       k=None, vectors=False, method="auto", omega_max=None, n_moments=None,
                       n_vectors=None, resolution=None, seed=0, dense_max=DENSE_MAX_DOF,
-                      zero_tol=ZERO_TOL, force=False, source=None, progress=None, **network):
+                      zero_tol=ZERO_TOL, allow_unconverged=False, source=None, progress=None,
+                      **network):
     """Eigenmodes, or the KPM spectral density, of a packing's dynamical matrix.
 
     Parameters
@@ -201,7 +203,7 @@ def vibrational_modes(packing, variant="leiden", friction="packing", mobilized="
         Largest matrix solved densely.
     zero_tol : float
         Relative eigenvalue threshold of a zero mode.
-    force : bool
+    allow_unconverged : bool
         Analyse a packing that is not converged.
     source : str, optional
         Where the packing came from (recorded in ``meta``).
@@ -229,7 +231,8 @@ def vibrational_modes(packing, variant="leiden", friction="packing", mobilized="
     if method == "slice" and omega_max is None:
         raise ValueError("method 'slice' needs omega_max, the frequency below which every mode "
                          "is computed")
-    dm = dynamical_matrix(packing, variant, friction, mobilized, force=force, **network)
+    dm = dynamical_matrix(packing, variant, friction, mobilized,
+                          allow_unconverged=allow_unconverged, **network)
     d = dm.matrix()
     n = dm.n_dof
     if method == "auto":

@@ -34,11 +34,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..core.contact import overlap_at_pressure
+from ..core.contact import at_coulomb_cap, overlap_at_pressure
 from ..core.network import MOBILIZED_TOL, contact_network, force_bearing
 from ..core.store import jsonable
 from ..dem.engine import Engine
-from .dynamical import check_converged
+from .dynamical import check_converged, unconverged_alias
 from .elasticity import STRAINS, moduli_from_tensor
 
 #: treatments of fully mobilized contacts in the experiment
@@ -113,8 +113,10 @@ def default_eps(pressure):
     return 1e-3 * overlap_at_pressure(pressure)
 
 
+@unconverged_alias
 def strain_experiment(packing, eps=None, *, mobilized="stick", tolerances=None, law=None,
-                      max_steps=1_000_000, mobilized_tol=MOBILIZED_TOL, force=False, progress=None):
+                      max_steps=1_000_000, mobilized_tol=MOBILIZED_TOL, allow_unconverged=False,
+                      progress=None):
     """Measure the elastic tensor by straining and relaxing the packing in the DEM engine.
 
     Parameters
@@ -135,7 +137,7 @@ def strain_experiment(packing, eps=None, *, mobilized="stick", tolerances=None, 
         Step budget of each relaxation.
     mobilized_tol : float
         Tolerance of a fully mobilized contact (:mod:`fricjam.core.network`).
-    force : bool
+    allow_unconverged : bool
         Run on a packing that is not converged.
     progress : callable, optional
         Progress callback of :func:`fricjam.prepare`.
@@ -155,7 +157,7 @@ def strain_experiment(packing, eps=None, *, mobilized="stick", tolerances=None, 
 
     if mobilized not in EXPERIMENT_MOBILIZED:
         raise ValueError(f"mobilized must be one of {list(EXPERIMENT_MOBILIZED)}, got {mobilized!r}")
-    check_converged(packing, force)
+    check_converged(packing, allow_unconverged)
     eps = default_eps(packing.pressure) if eps is None else float(eps)
     limit = 0.1 * float(np.mean(packing.overlap))
     if not (0 < eps <= limit):
@@ -229,9 +231,7 @@ def strain_experiment(packing, eps=None, *, mobilized="stick", tolerances=None, 
 
 def _at_cap(c, law):
     """Pairs (C', 2) of the contacts of table ``c`` at their Coulomb cap."""
-    if not law.frictional or math.isinf(law.mu):
-        return np.zeros((0, 2), dtype=np.int64)
-    return c.pairs[np.abs(c.f_t) >= (1 - 1e-12) * law.mu * c.f_n]
+    return c.pairs[at_coulomb_cap(c.f_n, c.f_t, law.mu, 1e-12)]
 
 
 def _network_keys(n, c, rattler):

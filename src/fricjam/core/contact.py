@@ -167,6 +167,22 @@ def contact_radius(delta, r_i, r_j):
     return np.sqrt(delta * r_i * r_j / (r_i + r_j))
 
 
+def mobilization(f_n, f_t, mu):
+    """|f_t| / (mu f_n) per contact, 1 on the Coulomb cone; zeros where there is no cone
+    (mu = 0: no tangential force; mu = inf: never sliding)."""
+    if mu == 0 or math.isinf(mu):
+        return np.zeros_like(np.asarray(f_n, dtype=float))
+    return np.abs(f_t) / (mu * f_n)
+
+
+def at_coulomb_cap(f_n, f_t, mu, tol):
+    """Contacts at the Coulomb cap within relative tolerance ``tol``: |f_t| >= (1 - tol) mu f_n
+    (none where there is no cone, mu = 0 or inf)."""
+    if mu == 0 or math.isinf(mu):
+        return np.zeros(np.shape(f_n), dtype=bool)
+    return np.abs(f_t) >= (1 - tol) * mu * f_n
+
+
 def tangential_overlap_rate(f_t, delta):
     """d f_t / d delta at a fixed tangential displacement, for the ``"mindlin"`` rule: f_t = -k_t xi
     with k_t proportional to the contact radius sqrt(R* delta), so d f_t / d delta = f_t / (2 delta)

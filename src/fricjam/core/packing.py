@@ -9,7 +9,6 @@ Its file (HDF5, ``format = "fricjam-packing"``, schema :data:`SCHEMA`): root att
 """
 
 import json
-import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from functools import cached_property
 from pathlib import Path
@@ -18,7 +17,7 @@ import h5py
 import numpy as np
 
 from . import box as _box
-from .contact import ContactLaw
+from .contact import ContactLaw, mobilization
 from .contacts import evaluate_contacts
 from .network import contact_network
 from .store import atomic_write, jsonable, open_checked
@@ -221,10 +220,8 @@ class Packing:
 
     @property
     def mobilization(self):
-        """|f_t| / (mu f_n) per contact (0 without friction, 0 for mu = inf)."""
-        if self.mu == 0 or math.isinf(self.mu):
-            return np.zeros_like(self.f_n)
-        return np.abs(self.f_t) / (self.mu * self.f_n)
+        """|f_t| / (mu f_n) per contact (:func:`fricjam.core.contact.mobilization`)."""
+        return mobilization(self.f_n, self.f_t, self.mu)
 
     def replace(self, **changes):
         """A copy with some fields replaced (validated again)."""

@@ -76,16 +76,21 @@ def open_checked(path, fmt, schema, kind):
     return f
 
 
-def jsonable(obj):
-    """``obj`` with numpy scalars made Python ones and non-finite floats the strings "inf",
-    "-inf" and "nan", recursively through dicts, lists and tuples (for JSON)."""
+def jsonable(obj, nonfinite="string"):
+    """``obj`` for JSON, recursively through dicts, lists and tuples: numpy scalars made Python
+    ones, non-finite floats the strings "inf", "-inf" and "nan" (``nonfinite="string"``, for
+    metadata that is read back) or None (``nonfinite="null"``, for tables of numbers)."""
     if isinstance(obj, dict):
-        return {k: jsonable(v) for k, v in obj.items()}
+        return {k: jsonable(v, nonfinite) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
+        return [jsonable(v, nonfinite) for v in obj]
     if isinstance(obj, (np.floating, float)):
         v = float(obj)
-        return v if math.isfinite(v) else ("inf" if v > 0 else ("-inf" if v < 0 else "nan"))
+        if math.isfinite(v):
+            return v
+        if nonfinite == "null":
+            return None
+        return "inf" if v > 0 else ("-inf" if v < 0 else "nan")
     if isinstance(obj, (np.integer,)):
         return int(obj)
     if isinstance(obj, np.bool_):

@@ -412,3 +412,7 @@ def read_lammps(atoms, pairs, law=None, shape="sphere", density=1.0, max_mismatc
                          f"by up to {mismatch:.2e} (relative): the LAMMPS law is not this one "
                          "(E, nu, hertz/material) or the dump lost precision (format float %.17g)")
     return pk
+
+
+#: ``fricjam export --to``: format -> (writer, suffix of the default output path)
+EXPORTERS = {"gsd": (write_gsd, ".gsd"), "xyz": (write_xyz, ".xyz"), "lammps": (write_lammps, "")}

@@ -169,7 +169,7 @@ def force_statistics(root, table, sizes, mus, ps):
             if len(f_n):
                 ratios.append(f_n / f_n.mean())
                 if 0 < pk.mu < math.inf:
-                    slides.append(np.abs(pk.f_t[keep]) / (pk.mu * f_n))
+                    slides.append(pk.mobilization[keep])
         if ratios:
             x = np.concatenate(ratios)
             force[a, i, j] = np.histogram(x, FORCE_BINS)[0] / (len(x) * np.diff(FORCE_BINS))

@@ -27,14 +27,16 @@ import hashlib
 import json
 import math
 import os
+import sys
 import time
 import tomllib
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
-import numpy as np
+from tqdm import tqdm
 
 from .._version import __version__
+from ..core.store import atomic_write, jsonable
 
 #: the built-in presets (``quick``: the README's main job; ``paper``: the seed paper's scale)
 PRESETS = {
@@ -392,20 +394,13 @@ def _run_task(task, root, out):
     row["runtime_packing"] = t_pack
     row["runtime"] = time.perf_counter() - t0
     row["version"] = __version__
-    _write_text(out / "summary.json", json.dumps(_clean(row), indent=1))
+    _write_text(out / "summary.json", json.dumps(jsonable(row, nonfinite="null"), indent=1))
     (out / "error.json").unlink(missing_ok=True)  # a retried task that now ran
     _write_text(out / "done", "")
-    return _clean(row)
-
-
-def _clean(row):
-    return {k: (None if isinstance(v, float) and not math.isfinite(v) else
-                v.item() if isinstance(v, np.generic) else v) for k, v in row.items()}
+    return jsonable(row, nonfinite="null")
 
 
 def _write_text(path, text):
-    from ..core.store import atomic_write
-
     with atomic_write(path) as tmp:
         tmp.write_text(text)
 
@@ -454,13 +449,13 @@ def run_study(study, root, executor=None, progress=True):
     root = prepare_root(study, root)
     todo = pending(study, root)
     executor = executor or LocalExecutor()
-    bar = ProgressBar(len(study.tasks()), len(study.tasks()) - len(todo), executor.workers) \
-        if progress else None
-    for _ in executor.map(run_task, todo, root):
-        if bar:
-            bar.step()
-    if bar:
-        bar.close()
+    total = len(study.tasks())
+    # a live bar on a terminal, a line every 10 s in a log
+    with tqdm(total=total, initial=total - len(todo), unit="task", desc=study.name,
+              disable=not progress, mininterval=0.2 if sys.stderr.isatty() else 10.0,
+              dynamic_ncols=True) as bar:
+        for _ in executor.map(run_task, todo, root):
+            bar.update(1)
     return len(todo)
 
 
@@ -494,47 +489,3 @@ def status(root):
                              "reason": s["error"] or s["reason"]})
     return {"study": study.name, "tasks": len(study.tasks()), "states": list(rows.values()),
             "failures": failures}
-
-
-class ProgressBar:
-    """An overall progress bar with ETA on a terminal (a log line every 10 s otherwise)."""
-
-    def __init__(self, total, done=0, workers=1, stream=None):
-        import sys
-
-        self.total, self.done, self.start_done = total, done, done
-        self.stream = stream or sys.stderr
-        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
-        self.t0 = self.last = time.monotonic()
-        self.workers = workers
-        self._draw(force=True)
-
-    def step(self):
-        self.done += 1
-        self._draw()
-
-    def _draw(self, force=False):
-        now = time.monotonic()
-        if not (force or self.tty or now - self.last > 10 or self.done == self.total):
-            return
-        self.last = now
-        ran = self.done - self.start_done
-        eta = (now - self.t0) / ran * (self.total - self.done) if ran else math.nan
-        width = 30
-        fill = int(width * self.done / max(self.total, 1))
-        line = (f"[{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} tasks  "
-                f"elapsed {_hms(now - self.t0)}  eta {_hms(eta)}")
-        self.stream.write(("\r" + line) if self.tty else line + "\n")
-        self.stream.flush()
-
-    def close(self):
-        if self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
-
-
-def _hms(seconds):
-    if not math.isfinite(seconds):
-        return "--:--"
-    s = int(seconds)
-    return f"{s // 3600:d}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60:02d}:{s % 60:02d}"
