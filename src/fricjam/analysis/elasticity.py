@@ -184,7 +184,7 @@ def elastic_moduli(packing, variant="leiden", friction="packing", mobilized="sti
     Parameters
     ----------
     packing : Packing
-    variant, friction, mobilized, f_tol, mobilized_tol, remove_rattlers, force
+    variant, friction, mobilized, f_tol, mobilized_tol, remove_rattlers, allow_unconverged
         As for :func:`fricjam.analysis.dynamical.dynamical_matrix`.
     check_floppy : bool
         Count the zero and unstable modes of the dynamical matrix first (a sparse shift-invert

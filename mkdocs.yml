@@ -1,0 +1,31 @@
+site_name: fricjam
+site_description: Jammed packings of frictional grains, and what makes them solid
+repo_url: https://github.com/fricjam/fricjam
+theme: readthedocs
+strict: true
+nav:
+  - Home: index.md
+  - Tour: tour.md
+  - Physics: physics.md
+  - Package layout: layout.md
+  - API:
+      - fricjam: api/fricjam.md
+      - core (the model): api/core.md
+      - dem (making packings): api/dem.md
+      - analysis (what makes them solid): api/analysis.md
+      - io (files): api/io.md
+      - studies (sweeps): api/studies.md
+      - viz (pictures): api/viz.md
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [src]
+          options:
+            docstring_style: numpy
+            show_source: false
+            show_root_heading: true
+            members_order: source
+            filters: ["!^_"]
+            heading_level: 2
