@@ -31,7 +31,7 @@ def one(method, path, moments, vectors):
     import numpy as np
 
     import fricjam
-    from fricjam.analysis.collapse import Spectrum, crossover_fit
+    from fricjam.analysis.spectrum import Spectrum, crossover_fit
 
     pk = fricjam.load_packing(path)
     scale = pk.pressure ** (1 / 6)

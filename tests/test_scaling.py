@@ -6,15 +6,14 @@ import numpy as np
 import pytest
 
 from fricjam import cli
-from fricjam.analysis.collapse import (
+from fricjam.analysis.collapse import omega_star, window_scan
+from fricjam.analysis.fits import fit_offset_power_law, fit_power_law
+from fricjam.analysis.spectrum import (
     Spectrum,
     UnresolvedStateError,
     _crossover,
     crossover_fit,
-    omega_star,
-    window_scan,
 )
-from fricjam.analysis.fits import fit_offset_power_law, fit_power_law
 
 # synthetic spectra: I(w) = D w* (x - 1 + e^-x), x = w / w*, up to W_C (a plateau of the same
 # height D for every state, so the collapse is exact), the rest spread uniformly over [W_C, W_C + 2]

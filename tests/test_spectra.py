@@ -114,12 +114,8 @@ def test_collapse_modes_slice_below_a_kpm_estimate_of_omega_star(matrix):
     """Above the dense limit a collapse spectrum holds exactly the modes below 5 omega*, omega*
     estimated from KPM within 30 % of the dense crossover fit; where the cut would hold more than
     half the modes, the spectrum is dense."""
-    from fricjam.analysis.collapse import (
-        CUT_FACTOR,
-        Spectrum,
-        collapse_modes,
-        crossover_fit,
-    )
+    from fricjam.analysis.collapse import CUT_FACTOR, collapse_modes
+    from fricjam.analysis.spectrum import Spectrum, crossover_fit
 
     pk, _, _, _ = matrix
     friction = "on" if pk.mu > 0 else "off"  # mu = 0 as a study computes it
@@ -203,7 +199,7 @@ def test_omega_star_of_every_method_agrees_with_dense(two_states):
     # a window beyond a slice's exact range is not fitted, but reported
     short = [[fricjam.vibrational_modes(pk, method="slice", omega_max=1.5 * w * pk.pressure ** (1 / 6))
               for pk in pks] for (pks, _), w in zip(two_states, dense.omega_star)]
-    with pytest.raises(fricjam.analysis.collapse.UnresolvedStateError, match="window"):
+    with pytest.raises(fricjam.analysis.spectrum.UnresolvedStateError, match="window"):
         fricjam.omega_star(short, n_bootstrap=0)
 
 

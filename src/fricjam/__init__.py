@@ -16,12 +16,13 @@ Quick tour::
 import logging
 
 from ._version import __version__
-from .analysis.collapse import OmegaStar, Spectrum, omega_star, window_scan
+from .analysis.collapse import OmegaStar, omega_star, window_scan
 from .analysis.dos import DensityOfStates, density_of_states
 from .analysis.dynamical import DynamicalMatrix, dynamical_matrix
 from .analysis.elasticity import FloppyNetworkError, Moduli, elastic_moduli
 from .analysis.fits import PowerLaw, fit_offset_power_law, fit_power_law
 from .analysis.modes import Modes, vibrational_modes
+from .analysis.spectrum import Spectrum
 from .analysis.strain import StrainResponse, strain_experiment
 from .core.contact import ContactLaw
 from .core.network import Network, contact_network

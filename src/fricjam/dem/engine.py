@@ -11,7 +11,6 @@ import os
 import numba
 import numpy as np
 
-from .._jit import njit
 from ..core import box as _box
 from ..core.contact import N_HISTORY, ContactLaw
 from ..core.contacts import evaluate_contacts
@@ -510,64 +509,3 @@ class Engine:
     def stress(self, contacts=None):
         """Contact stress tensor (:meth:`fricjam.core.contacts.Contacts.stress`), (2, 2)."""
         return (self.contacts() if contacts is None else contacts).stress(self.area)
-
-
-@njit
-def random_sequential_addition(radii, side, candidates, pos):
-    """Place discs one by one at the first non-overlapping candidate position.
-
-    Parameters
-    ----------
-    radii : ndarray, shape (N,)
-        Disc radii, placed in this order.
-    side : float
-        Side of the square periodic box.
-    candidates : ndarray, shape (K, 2)
-        Candidate positions, consumed in order.
-    pos : ndarray, shape (N, 2)
-        Output positions.
-
-    Returns
-    -------
-    int
-        Number of discs placed (N unless the candidates ran out).
-    """
-    n = radii.shape[0]
-    rmax = radii.max()
-    nc = max(int(side // (2.0 * rmax)), 1)
-    width = side / nc
-    cap = 64
-    grid = np.full((nc, nc, cap), -1, dtype=np.int64)
-    fill = np.zeros((nc, nc), dtype=np.int64)
-    k = 0
-    for i in range(n):
-        placed = False
-        while k < candidates.shape[0] and not placed:
-            x = candidates[k, 0]
-            y = candidates[k, 1]
-            k += 1
-            cx = min(int(x / width), nc - 1)
-            cy = min(int(y / width), nc - 1)
-            ok = True
-            for ax in range(-1, 2):
-                for ay in range(-1, 2):
-                    gx = (cx + ax) % nc
-                    gy = (cy + ay) % nc
-                    for q in range(fill[gx, gy]):
-                        j = grid[gx, gy, q]
-                        dx = x - pos[j, 0]
-                        dy = y - pos[j, 1]
-                        dx -= side * np.rint(dx / side)
-                        dy -= side * np.rint(dy / side)
-                        if dx * dx + dy * dy < (radii[i] + radii[j]) ** 2:
-                            ok = False
-            if ok:
-                pos[i, 0] = x
-                pos[i, 1] = y
-                if fill[cx, cy] < cap:
-                    grid[cx, cy, fill[cx, cy]] = i
-                    fill[cx, cy] += 1
-                placed = True
-        if not placed:
-            return i
-    return n

@@ -8,10 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .._jit import njit
 from ..core import box as _box
 from ..core.grains import diameters
 from . import checkpoint as _checkpoint
-from .engine import Engine, check_threads, random_sequential_addition
+from .engine import Engine, check_threads
 from .protocol import Preparation
 from .protocol1 import Fricjam1
 from .settings import PROTOCOL_VERSION, Protocol, Tolerances, validate
@@ -147,3 +148,64 @@ def random_start(n, law, protocol, seed, threads=None):
                            f"phi0={protocol.phi0}; lower phi0")
     return Engine(pos, r0, _box.square(side), law, shape=protocol.shape, skin=protocol.skin,
                   threads=threads)
+
+
+@njit
+def random_sequential_addition(radii, side, candidates, pos):
+    """Place discs one by one at the first non-overlapping candidate position.
+
+    Parameters
+    ----------
+    radii : ndarray, shape (N,)
+        Disc radii, placed in this order.
+    side : float
+        Side of the square periodic box.
+    candidates : ndarray, shape (K, 2)
+        Candidate positions, consumed in order.
+    pos : ndarray, shape (N, 2)
+        Output positions.
+
+    Returns
+    -------
+    int
+        Number of discs placed (N unless the candidates ran out).
+    """
+    n = radii.shape[0]
+    rmax = radii.max()
+    nc = max(int(side // (2.0 * rmax)), 1)
+    width = side / nc
+    cap = 64
+    grid = np.full((nc, nc, cap), -1, dtype=np.int64)
+    fill = np.zeros((nc, nc), dtype=np.int64)
+    k = 0
+    for i in range(n):
+        placed = False
+        while k < candidates.shape[0] and not placed:
+            x = candidates[k, 0]
+            y = candidates[k, 1]
+            k += 1
+            cx = min(int(x / width), nc - 1)
+            cy = min(int(y / width), nc - 1)
+            ok = True
+            for ax in range(-1, 2):
+                for ay in range(-1, 2):
+                    gx = (cx + ax) % nc
+                    gy = (cy + ay) % nc
+                    for q in range(fill[gx, gy]):
+                        j = grid[gx, gy, q]
+                        dx = x - pos[j, 0]
+                        dy = y - pos[j, 1]
+                        dx -= side * np.rint(dx / side)
+                        dy -= side * np.rint(dy / side)
+                        if dx * dx + dy * dy < (radii[i] + radii[j]) ** 2:
+                            ok = False
+            if ok:
+                pos[i, 0] = x
+                pos[i, 1] = y
+                if fill[cx, cy] < cap:
+                    grid[cx, cy, fill[cx, cy]] = i
+                    fill[cx, cy] += 1
+                placed = True
+        if not placed:
+            return i
+    return n

@@ -184,13 +184,9 @@ def _collect_size(root, study, table, n):
 
     Returns ``(top, pooled, (omega rows, left out, {(mu, p): (omega*, error, scan)}))``.
     """
-    from ..analysis.collapse import (
-        Spectrum,
-        UnresolvedStateError,
-        omega_star,
-        window_scan,
-    )
+    from ..analysis.collapse import omega_star, window_scan
     from ..analysis.dos import density_of_states
+    from ..analysis.spectrum import Spectrum, UnresolvedStateError
     from ..io.hdf5 import load_modes
 
     spectra, keys, pooled, early, top = [], [], {}, [], 0.0

@@ -68,7 +68,7 @@ def plot_collapse(result, states, ax=None):
     states : sequence
         The states ``result`` was fitted on (anything :func:`fricjam.analysis.collapse.omega_star` takes).
     """
-    from ..analysis.collapse import as_spectrum
+    from ..analysis.spectrum import as_spectrum
 
     states = list(states)
     if len(states) != len(result.labels):

@@ -1,0 +1,25 @@
+"""Command-line interface: ``fricjam pack``, ``info``, ``modes``, ``dos``, ``moduli``, ``strain``,
+``omega-star``, ``study run|status|collect``, ``figures``, ``report``, ``export``, ``import``.
+
+Exit codes: 0 success; 2 bad input (nothing written); 3 a packing did not converge (it is still
+written, flagged ``converged = False``); 4 the result is not defined or not valid (``moduli``: a
+network with floppy modes; ``strain``: contacts changed or slid during the experiment;
+``omega-star``: a state does not resolve its window); 5 some study tasks failed (an error; see
+``study status``).
+"""
+
+import sys
+
+from .parser import build_parser
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "pressure", "absent") is None:
+        args.pressure = [1e-4]
+    try:
+        return args.func(args)
+    except (ValueError, FileNotFoundError, TypeError, ImportError) as e:
+        print(f"fricjam {args.command}: error: {e}", file=sys.stderr)
+        return 2

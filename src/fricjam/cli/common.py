@@ -1,0 +1,88 @@
+"""Argument types, the progress display and helpers shared by the commands."""
+
+import argparse
+import math
+import sys
+
+
+def mu_type(text):
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"mu must be a number >= 0 or 'inf', got {text!r}") from None
+    if math.isnan(v) or v < 0:
+        raise argparse.ArgumentTypeError(f"mu must be a number >= 0 or 'inf', got {text!r}")
+    return v
+
+def positive_type(kind, name):
+    def parse(text):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a positive {kind.__name__}, got {text!r}") from None
+        if not (math.isfinite(v) and v > 0):
+            raise argparse.ArgumentTypeError(f"{name} must be a positive {kind.__name__}, got {text!r}")
+        return v
+    return parse
+
+def scale_type(text):
+    if text in ("crossover", "half-plateau"):
+        return text
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"scale must be crossover, half-plateau or a positive "
+                                         f"number, got {text!r}")
+    return v
+
+def packing_filename(n, mu, pressure, seed):
+    """Canonical file name of a packing, e.g. ``n1000_mu0.5_p0.0001_s0.h5``."""
+    return f"n{n}_mu{'inf' if math.isinf(mu) else format(mu, 'g')}_p{pressure:g}_s{seed}.h5"
+
+class Progress:
+    """The preparation's progress (stage, steps, p / p_target, force residual) as a tqdm status:
+    live on a terminal, a line every few seconds in a log."""
+
+    def __init__(self, stream=sys.stderr, every=5.0, label=""):
+        from tqdm import tqdm
+
+        tty = hasattr(stream, "isatty") and stream.isatty()
+        self.bar = tqdm(file=stream, unit="step", unit_scale=True, desc=label.strip() or None,
+                        mininterval=0.2 if tty else every, dynamic_ncols=True)
+
+    def __call__(self, stage, steps, pressure, p_target, residual):
+        self.bar.set_postfix_str(f"{stage} p/p_target {pressure / p_target:.4f} "
+                                 f"max|F|/(p<D>) {residual:.2e}", refresh=False)
+        self.bar.update(steps - self.bar.n)
+
+    def done(self):
+        self.bar.close()
+
+def num(value):
+    return "-" if value is None else f"{value:.4g}"
+
+def load_inputs(files, args):
+    """Read packing and modes files, checking everything before any computation.
+
+    Returns a list of (path, Packing or None, list of Modes or None).
+    """
+    from ..analysis.dynamical import check_converged, check_options
+    from ..core.packing import FORMAT, load_packing
+    from ..core.store import file_format
+    from ..io.hdf5 import MODES_FORMAT, load_modes
+
+    check_options(args.variant, args.friction, args.mobilized)
+    inputs = []
+    for f in files:
+        kind = file_format(f)
+        if kind == FORMAT:
+            pk = load_packing(f)
+            check_converged(pk, args.allow_unconverged)
+            inputs.append((f, pk, None))
+        elif kind == MODES_FORMAT and getattr(args, "accept_modes", False):
+            inputs.append((f, None, load_modes(f)))
+        else:
+            raise ValueError(f"{f!r} is not a fricjam packing{' or modes' if getattr(args, 'accept_modes', False) else ''} file")
+    return inputs
