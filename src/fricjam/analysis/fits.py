@@ -82,6 +82,20 @@ def _arrays(x, y, yerr, what, params):
     return x, y, yerr
 
 
+def _straight_line(u, v, sigma, from_scatter):
+    """v = c0 + c1 u by weighted linear least squares: ``(coef, cov, chi2, dof)``; with
+    ``from_scatter`` (no errors given) the covariance is scaled by chi2 / dof."""
+    a = np.column_stack([np.ones_like(u), u]) / sigma[:, None]
+    coef, *_ = np.linalg.lstsq(a, v / sigma, rcond=None)
+    resid = (v - coef[0] - coef[1] * u) / sigma
+    chi2 = float(resid @ resid)
+    dof = len(u) - 2
+    cov = np.linalg.inv(a.T @ a)
+    if from_scatter:
+        cov = cov * chi2 / dof
+    return coef, cov, chi2, dof
+
+
 def fit_power_law(x, y, yerr=None):
     """Fit ``y = A x^beta`` (x, y > 0) by weighted least squares in (ln x, ln y).
 
@@ -101,14 +115,7 @@ def fit_power_law(x, y, yerr=None):
         raise ValueError("a power-law fit needs x > 0 and y > 0 (logarithms are taken)")
     lx, ly = np.log(x), np.log(y)
     sigma = np.ones_like(ly) if yerr is None else yerr / y
-    a = np.column_stack([np.ones_like(lx), lx]) / sigma[:, None]
-    coef, *_ = np.linalg.lstsq(a, ly / sigma, rcond=None)
-    resid = (ly - coef[0] - coef[1] * lx) / sigma
-    chi2 = float(resid @ resid)
-    dof = len(x) - 2
-    cov = np.linalg.inv(a.T @ a)
-    if yerr is None:
-        cov = cov * chi2 / dof  # errors from the scatter
+    coef, cov, chi2, dof = _straight_line(lx, ly, sigma, yerr is None)
     prefactor = math.exp(coef[0])
     return PowerLaw(exponent=float(coef[1]), exponent_error=float(math.sqrt(cov[1, 1])),
                     prefactor=prefactor, prefactor_error=prefactor * float(math.sqrt(cov[0, 0])),
@@ -189,14 +196,7 @@ def _fixed_exponent(x, y, yerr, beta):
     x, y, yerr = _arrays(x, y, yerr, "an offset power-law fit with a fixed exponent", 2)
     sigma = np.ones_like(y) if yerr is None else yerr
     u = x**beta
-    a = np.column_stack([np.ones_like(u), u]) / sigma[:, None]
-    coef, *_ = np.linalg.lstsq(a, y / sigma, rcond=None)
-    resid = (y - coef[0] - coef[1] * u) / sigma
-    chi2 = float(resid @ resid)
-    dof = len(x) - 2
-    cov = np.linalg.inv(a.T @ a)
-    if yerr is None:
-        cov = cov * chi2 / dof
+    coef, cov, chi2, dof = _straight_line(u, y, sigma, yerr is None)
     if coef[1] <= 0:
         raise ValueError(f"the fitted prefactor A = {coef[1]:.3g} is not positive: the data do not "
                          f"follow y0 + A x^{beta:g} with A > 0")

@@ -101,6 +101,15 @@ def frictional_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi, pj, h
 
 
 @njit
+def pair_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi, pj, hist, law):
+    """One overlapping pair by the law's kind (:func:`frictional_contact` or
+    :func:`frictionless_contact`), the same tuple from both; the serial and threaded loops share it."""
+    if law.frictional:
+        return frictional_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi, pj, hist, law)
+    return frictionless_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi, pj, hist, law)
+
+
+@njit
 def contact_forces(pos, du, dtheta, affine, radii, h, hinv, pi, pj, n_pairs, hist, law, inv_ci,
                    force, torque, stiff, record, out):
     """Evaluate all contacts of a half pair list, in place (serial).
@@ -160,14 +169,8 @@ def contact_forces(pos, du, dtheta, affine, radii, h, hinv, pi, pj, n_pairs, his
             if record:
                 out[p, :] = 0.0
             continue
-        if law.frictional:
-            (delta, f_n, f_t, k_n, k_t, nx, ny, r, l_i, l_j, lam_i, lam_j,
-             sliding) = frictional_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi, pj,
-                                           hist, law)
-        else:
-            (delta, f_n, f_t, k_n, k_t, nx, ny, r, l_i, l_j, lam_i, lam_j,
-             sliding) = frictionless_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi,
-                                             pj, hist, law)
+        (delta, f_n, f_t, k_n, k_t, nx, ny, r, l_i, l_j, lam_i, lam_j,
+         sliding) = pair_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi, pj, hist, law)
         if record:
             out[p, R_DELTA] = delta
             out[p, R_FN] = f_n
@@ -244,14 +247,8 @@ def contact_forces_threaded(pos, du, dtheta, affine, radii, h, hinv, pi, pj, n_p
             open_pair(p, hist)
             buf[p, B_KS] = -1.0
             continue
-        if law.frictional:
-            (delta, f_n, f_t, k_n, k_t, nx, ny, r, l_i, l_j, lam_i, lam_j,
-             sliding) = frictional_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi, pj,
-                                           hist, law)
-        else:
-            (delta, f_n, f_t, k_n, k_t, nx, ny, r, l_i, l_j, lam_i, lam_j,
-             sliding) = frictionless_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi,
-                                             pj, hist, law)
+        (delta, f_n, f_t, k_n, k_t, nx, ny, r, l_i, l_j, lam_i, lam_j,
+         sliding) = pair_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi, pj, hist, law)
         buf[p, B_FX] = f_n * nx - f_t * ny
         buf[p, B_FY] = f_n * ny + f_t * nx
         buf[p, B_TI] = l_i * f_t

@@ -24,6 +24,10 @@ def prepare(n, mu=None, pressure=None, seed=0, *, law=None, protocol=None, toler
             trajectory=None, frame_every=1000):
     """Make jammed packings of frictional grains at target pressures.
 
+    The documented form is ``prepare(n, pressure=p, seed=s, law=ContactLaw(mu=...))``; ``mu``
+    (second positional argument) is a shorthand for ``law=ContactLaw(mu=mu)``, kept so that
+    calls such as ``prepare(1000, 0.5, 1e-4)`` keep working.
+
     Parameters
     ----------
     n : int

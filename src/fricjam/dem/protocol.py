@@ -70,6 +70,21 @@ from .integrate import INFLATE_RAMP, MODE_FIRE, MODE_MD, Control
 from .settings import Tolerances
 
 
+def drag_and_floor(engine, protocol, p_target, law):
+    """The drag on v and omega and the time-step stiffness floor for a target pressure, in the
+    engine's current units (t0 grows with <D> = s), as ``(gamma, gamma_rot, rate_floor)``.
+
+    The floor is the stiffness rate of a mean grain (R = s/2, R* = s/4) with 4 contacts at the
+    target overlap, from the contact law itself: the time step of the dilute state."""
+    s = engine.scale
+    w0 = contact_frequency(p_target) / s
+    gamma = (protocol.gamma / s if protocol.gamma is not None else protocol.gamma_factor * w0)
+    gamma_r = protocol.gamma_rot / s if protocol.gamma_rot is not None else gamma
+    m = masses(np.array([0.5 * s]), engine.shape, engine.density)[0][0]
+    k = hertz(overlap_at_pressure(p_target) * s, 0.25 * s, law.params())[1]
+    return gamma, gamma_r, 4 * k * (1 + law.kt_ratio * engine.inv_ci) / m
+
+
 def _control(engine, protocol, p_target, law, mode, inflate, p_drive=None):
     """Kernel control numbers for the current state (rates in 1/t0 of the current <D>).
 
@@ -77,19 +92,10 @@ def _control(engine, protocol, p_target, law, mode, inflate, p_drive=None):
     back on: ``max(p_target, p_liquid)`` while the liquid is compressed (stage 2 of the module
     docstring); the drag and the time-step floor always follow the target.
     """
-    s = engine.scale
-    w0 = contact_frequency(p_target) / s  # 1 / time in current units (t0 grows with <D> = s)
-    gamma = (protocol.gamma / s if protocol.gamma is not None else protocol.gamma_factor * w0)
-    gamma_r = protocol.gamma_rot / s if protocol.gamma_rot is not None else gamma
-    delta_t = overlap_at_pressure(p_target)
+    gamma, gamma_r, rate_floor = drag_and_floor(engine, protocol, p_target, law)
     p_drive = p_target if p_drive is None else p_drive
     rate_slow = protocol.rate_slow if protocol.rate_slow is not None else \
         protocol.slow_factor * overlap_at_pressure(p_drive) * contact_frequency(p_drive)
-    # stiffness floor for dt in the dilute state: a mean grain (R = s/2, R* = s/4) with 4 contacts
-    # at the target overlap, from the contact law itself
-    m = masses(np.array([0.5 * s]), engine.shape, engine.density)[0][0]
-    k = hertz(delta_t * s, 0.25 * s, law.params())[1]
-    rate_floor = 4 * k * (1 + law.kt_ratio * engine.inv_ci) / m
     fire = mode == MODE_FIRE
     # FIRE 2.0 (Guenole et al. 2020, table 1): N_delay 20, f_inc 1.1, f_dec 0.5, alpha_start
     # 0.25, f_alpha 0.99, dt_min 0.02 dt_MD, inertia correction, initial delay

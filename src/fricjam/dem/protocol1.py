@@ -22,28 +22,20 @@ import time
 
 import numpy as np
 
-from ..core.contact import contact_frequency, hertz, overlap_at_pressure
-from ..core.grains import masses
+from ..core.contact import contact_frequency, overlap_at_pressure
 from ..core.network import force_bearing
 from .engine import NonFiniteError
 from .integrate import MODE_FIRE, MODE_MD, Control
-from .protocol import is_balanced, is_converged, residuals, to_packing
+from .protocol import drag_and_floor, is_balanced, is_converged, residuals, to_packing
 
 #: Protocol defaults of this recipe (the fields that protocol 2 changed)
 
 
 def _control(engine, protocol, p_target, law, mode, inflate):
     """fricjam 0.1's kernel control: switch inflation, FIRE 1.0."""
-    s = engine.scale
-    w0 = contact_frequency(p_target) / s
-    gamma = (protocol.gamma / s if protocol.gamma is not None else protocol.gamma_factor * w0)
-    gamma_r = protocol.gamma_rot / s if protocol.gamma_rot is not None else gamma
-    delta_t = overlap_at_pressure(p_target)
+    gamma, gamma_r, rate_floor = drag_and_floor(engine, protocol, p_target, law)
     rate_slow = protocol.rate_slow if protocol.rate_slow is not None else \
-        protocol.slow_factor * delta_t * contact_frequency(p_target)
-    m = masses(np.array([0.5 * s]), engine.shape, engine.density)[0][0]
-    k = hertz(delta_t * s, 0.25 * s, law.params())[1]
-    rate_floor = 4 * k * (1 + law.kt_ratio * engine.inv_ci) / m
+        protocol.slow_factor * overlap_at_pressure(p_target) * contact_frequency(p_target)
     fire = mode == MODE_FIRE
     return Control(mode=mode, gamma=0.0 if fire else gamma, gamma_r=0.0 if fire else gamma_r,
                    dt_fixed=0.0, c_dt=protocol.c_dt, c_fire=protocol.c_fire, rate_floor=rate_floor,

@@ -241,9 +241,7 @@ def write_lammps(packing, prefix):
     data, inp = Path(f"{prefix}.data"), Path(f"{prefix}.in")  # prefixes may contain dots
     m, _ = masses(packing.radii, packing.shape, packing.density)
     density = m / ((4.0 / 3.0) * math.pi * packing.radii**3)  # LAMMPS: mass = density 4/3 pi r^3
-    frac = packing.positions @ np.linalg.inv(packing.cell).T
-    frac -= np.floor(frac)
-    pos = frac @ packing.cell.T
+    pos = _box.wrap(packing.positions, packing.cell)  # LAMMPS wants atoms inside the box
     lines = [f"fricjam {packing.version} packing: N={packing.n} mu={packing.mu} p={packing.pressure:.17g}", "",
              f"{packing.n} atoms", "1 atom types", "",
              f"0 {lx:.17g} xlo xhi", f"0 {ly:.17g} ylo yhi", "-0.5 0.5 zlo zhi"]
