@@ -58,7 +58,7 @@ def test_triangular_crystal_has_the_analytic_moduli():
     f = (4.0 / 3.0) * math.sqrt(0.25) * delta**1.5
     p = math.sqrt(3) * f / a
     assert pk.pressure == pytest.approx(p, rel=1e-12)
-    m = elastic_moduli(pk, force=True)
+    m = elastic_moduli(pk, allow_unconverged=True)
     assert m.bulk == pytest.approx(math.sqrt(3) / 2 * k + p / 2, rel=1e-10)
     for g in (m.shear_1, m.shear_2, m.shear):
         assert g == pytest.approx(math.sqrt(3) / 4 * k - 0.75 * p, rel=1e-10)
@@ -68,7 +68,7 @@ def test_triangular_crystal_has_the_analytic_moduli():
     assert m.energy_bulk == pytest.approx(math.sqrt(3) / 2 * k + p / 2, rel=1e-10)
     assert m.energy_shear == pytest.approx(math.sqrt(3) / 4 * k + p / 4, rel=1e-10)
     assert m.energy_shear - m.shear == pytest.approx(p, rel=1e-9)
-    s = strain_experiment(pk, 1e-8, force=True)
+    s = strain_experiment(pk, 1e-8, allow_unconverged=True)
     assert s.bulk == pytest.approx(m.bulk, rel=1e-5) and s.shear == pytest.approx(m.shear, rel=1e-5)
 
 

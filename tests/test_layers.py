@@ -8,7 +8,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "fricjam"
 #: bottom to top; a module may import its own layer and those below it
-LAYERS = ("_version", "_jit", "core", "dem", "analysis", "io", "studies", "viz", "cli")
+LAYERS = ("_version", "_jit", "_progress", "core", "dem", "analysis", "io", "studies", "viz", "cli")
 #: the package root and ``python -m fricjam`` sit above every layer
 TOP = ("fricjam", "fricjam.__main__")
 

@@ -115,9 +115,9 @@ def test_empty_network_is_refused():
     pk = two_grain_packing()  # one contact: both grains are rattlers under either rule
     assert contact_network(pk).n_grains == 0
     with pytest.raises(ValueError, match="every grain is a rattler.*fewer than 2"):
-        dynamical_matrix(pk, force=True)
+        dynamical_matrix(pk, allow_unconverged=True)
     with pytest.raises(ValueError, match="fewer than 3"):
-        dynamical_matrix(pk, friction="off", force=True)
+        dynamical_matrix(pk, friction="off", allow_unconverged=True)
 
 
 def test_mobilized_contacts_and_generalized_isostaticity(frictional_packing):
@@ -260,7 +260,7 @@ def two_grain_packing(mu=math.inf, delta=0.01, radii=(0.5, 0.6)):
 def test_disc_on_one_tangential_spring_has_frequency_sqrt_kt_l2_over_i():
     delta, radii = 0.01, (0.5, 0.6)
     pk = two_grain_packing(delta=delta, radii=radii)
-    d = dynamical_matrix(pk, force=True, remove_rattlers=False).matrix().toarray()
+    d = dynamical_matrix(pk, allow_unconverged=True, remove_rattlers=False).matrix().toarray()
     # clamp both translations and grain 0: the rotation of grain 1 alone
     r1 = radii[1]
     rstar = radii[0] * radii[1] / sum(radii)
@@ -418,7 +418,11 @@ def test_bad_analysis_options_are_named(frictional_packing):
     bad = frictional_packing.replace(convergence=replace(conv, converged=False, reason="step budget exhausted"))
     with pytest.raises(ValueError, match="not converged .*step budget exhausted.*force=True"):
         vibrational_modes(bad)
-    assert vibrational_modes(bad, force=True).n_zero == 2
+    assert vibrational_modes(bad, allow_unconverged=True).n_zero == 2
+    with pytest.warns(DeprecationWarning, match="allow_unconverged"):  # fricjam 0.1's name
+        assert vibrational_modes(bad, force=True).n_zero == 2
+    with pytest.raises(TypeError, match="not both"):
+        vibrational_modes(bad, force=True, allow_unconverged=True)
 
 
 def test_slip_counting_of_generalized_isostaticity(frictional_packing):

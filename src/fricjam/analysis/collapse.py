@@ -55,6 +55,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.store import jsonable
 from .kpm import RESOLUTION_FRACTION, KPMSpectrum
 from .spectrum import (
     MIN_MODES,
@@ -251,8 +252,7 @@ class OmegaStar:
                          "ratio", "ratio_error", "offset", "modes_below"):
                 row[name] = float(getattr(self, name)[k])
             row.update({name: float(v[k]) for name, v in self.alternatives.items()})
-            rows.append({n: (None if isinstance(v, float) and not math.isfinite(v) else v)
-                         for n, v in row.items()})
+            rows.append(jsonable(row, nonfinite="null"))
         return {"window": list(self.window), "window_units": self.window_units,
                 "scale": self.scale, "n_bootstrap": self.n_bootstrap, "states": rows}
 

@@ -41,6 +41,7 @@ sets ``k_t = 0`` on them (free slip, Henkes et al. 2010), keeping the ``f_t`` te
 
 import functools
 import math
+import warnings
 from dataclasses import dataclass, replace
 from typing import NamedTuple
 
@@ -158,6 +159,7 @@ def unconverged_alias(function):
         if "force" in kwargs:
             if "allow_unconverged" in kwargs:
                 raise TypeError("give allow_unconverged or its old name force, not both")
+            warnings.warn("force= is now allow_unconverged=", DeprecationWarning, stacklevel=2)
             kwargs["allow_unconverged"] = kwargs.pop("force")
         return function(*args, **kwargs)
     return wrapper

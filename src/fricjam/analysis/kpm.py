@@ -281,7 +281,7 @@ def kpm_moments(d, n_moments=MOMENTS, n_vectors=VECTORS, seed=0, bounds=None):
 
 
 #: the collapse uses a KPM spectrum only where its kernel width is at most this fraction of the
-#: frequency (:attr:`KPMDensity.bottom`)
+#: frequency (:attr:`fricjam.analysis.dos.KPMDensity.bottom`)
 RESOLUTION_FRACTION = 0.1
 
 

@@ -87,7 +87,7 @@ class Spectrum:
 
     @classmethod
     def from_dos(cls, dos, label=None):
-        """From a :class:`fricjam.analysis.dos.DensityOfStates` or a :class:`fricjam.analysis.kpm.KPMDensity`,
+        """From a :class:`fricjam.analysis.dos.DensityOfStates` or a :class:`fricjam.analysis.dos.KPMDensity`,
         keeping its packings for the bootstrap."""
         if label is None:
             label = f"mu={dos.meta.get('mu')}, p={np.mean(dos.meta.get('pressure', [np.nan])):.3g}"
@@ -99,9 +99,9 @@ class Spectrum:
 
     @classmethod
     def from_kpm(cls, kdos, label=""):
-        """From a :class:`fricjam.analysis.kpm.KPMDensity`: each packing's smooth I(omega) as fractional
+        """From a :class:`fricjam.analysis.dos.KPMDensity`: each packing's smooth I(omega) as fractional
         mode counts on the grid (so the bootstrap resamples packings), resolved from
-        :attr:`~fricjam.analysis.kpm.KPMDensity.bottom` (a window below it is not fitted) to the top of its
+        :attr:`~fricjam.analysis.dos.KPMDensity.bottom` (a window below it is not fitted) to the top of its
         range."""
         lo, hi = kdos.bottom, kdos.omega_max
         if not 0 < lo < hi:

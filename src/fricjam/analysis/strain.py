@@ -34,7 +34,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..core.contact import at_coulomb_cap, overlap_at_pressure
+from ..core.contact import at_coulomb_cap, mobilization, overlap_at_pressure
 from ..core.network import MOBILIZED_TOL, contact_network, force_bearing
 from ..core.store import jsonable
 from ..dem.engine import Engine
@@ -202,7 +202,7 @@ def strain_experiment(packing, eps=None, *, mobilized="stick", tolerances=None, 
             if not law.frictional:
                 over = np.zeros(len(c.f_n), dtype=bool)
             elif mobilized == "stick":  # past the cap, not counting the held mobilized contacts
-                over = (np.abs(c.f_t) > law.mu * c.f_n) & ~_in(c.pairs, mob, packing.n)
+                over = (mobilization(c.f_n, c.f_t, law.mu) > 1.0) & ~_in(c.pairs, mob, packing.n)
             else:  # newly at the cap
                 over = _in(c.pairs, _at_cap(c, law), packing.n) & ~_in(c.pairs, at_cap0, packing.n)
             # only contacts of the network count (a rattler's contact may carry 1e-10 <f_n>)

@@ -1,5 +1,6 @@
 """Command-line interface: ``fricjam pack``, ``info``, ``modes``, ``dos``, ``moduli``, ``strain``,
-``omega-star``, ``study run|status|collect``, ``figures``, ``report``, ``export``, ``import``.
+``omega-star``, ``study run|status|collect``, ``fit``, ``figures``, ``report``, ``draw``, ``export``,
+``import``.
 
 Exit codes: 0 success; 2 bad input (nothing written); 3 a packing did not converge (it is still
 written, flagged ``converged = False``); 4 the result is not defined or not valid (``moduli``: a

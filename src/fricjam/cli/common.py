@@ -4,6 +4,8 @@ import argparse
 import math
 import sys
 
+from .._progress import progress_bar
+
 
 def mu_type(text):
     try:
@@ -13,6 +15,7 @@ def mu_type(text):
     if math.isnan(v) or v < 0:
         raise argparse.ArgumentTypeError(f"mu must be a number >= 0 or 'inf', got {text!r}")
     return v
+
 
 def positive_type(kind, name):
     def parse(text):
@@ -24,6 +27,7 @@ def positive_type(kind, name):
             raise argparse.ArgumentTypeError(f"{name} must be a positive {kind.__name__}, got {text!r}")
         return v
     return parse
+
 
 def scale_type(text):
     if text in ("crossover", "half-plateau"):
@@ -37,20 +41,19 @@ def scale_type(text):
                                          f"number, got {text!r}")
     return v
 
+
 def packing_filename(n, mu, pressure, seed):
     """Canonical file name of a packing, e.g. ``n1000_mu0.5_p0.0001_s0.h5``."""
     return f"n{n}_mu{'inf' if math.isinf(mu) else format(mu, 'g')}_p{pressure:g}_s{seed}.h5"
+
 
 class Progress:
     """The preparation's progress (stage, steps, p / p_target, force residual) as a tqdm status:
     live on a terminal, a line every few seconds in a log."""
 
     def __init__(self, stream=sys.stderr, every=5.0, label=""):
-        from tqdm import tqdm
-
-        tty = hasattr(stream, "isatty") and stream.isatty()
-        self.bar = tqdm(file=stream, unit="step", unit_scale=True, desc=label.strip() or None,
-                        mininterval=0.2 if tty else every, dynamic_ncols=True)
+        self.bar = progress_bar(stream, every, unit="step", unit_scale=True,
+                                desc=label.strip() or None)
 
     def __call__(self, stage, steps, pressure, p_target, residual):
         self.bar.set_postfix_str(f"{stage} p/p_target {pressure / p_target:.4f} "
@@ -60,8 +63,10 @@ class Progress:
     def done(self):
         self.bar.close()
 
+
 def num(value):
     return "-" if value is None else f"{value:.4g}"
+
 
 def load_inputs(files, args):
     """Read packing and modes files, checking everything before any computation.

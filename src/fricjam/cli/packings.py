@@ -81,6 +81,7 @@ def cmd_pack(args):
         print()
     return 0 if all(pk.converged for pk in packings) else 3
 
+
 def stage_table(stages):
     """Lines summarizing a preparation's stage records: steps and wall time per kind of stage,
     then every stage in order."""
@@ -99,6 +100,7 @@ def stage_table(stages):
         lines.append(f"    {k:>3} {st['stage']:<8} {st['steps']:>9,d} steps {st['wall']:8.2f} s  "
                      f"p/p_t {p}{note}")
     return lines
+
 
 def cmd_info(args):
     from ..core.network import sensitivity
@@ -134,6 +136,7 @@ def cmd_info(args):
               "   n_m(mobilized_tol): " + "  ".join(f"{t:g}:{v:.4f}" for t, v in sens["n_m"]))
     return 0
 
+
 def cmd_export(args):
     from ..core.packing import load_packing
     from ..core.store import check_output_dir
@@ -148,6 +151,7 @@ def cmd_export(args):
     for p in written if isinstance(written, tuple) else [written]:
         print(f"wrote {p}")
     return 0
+
 
 def cmd_draw(args):
     from ..core.packing import load_packing
@@ -187,6 +191,7 @@ def cmd_draw(args):
     save_picture(fig, out)
     print(f"wrote {out}")
     return 0
+
 
 def cmd_import(args):
     from ..core.contact import ContactLaw

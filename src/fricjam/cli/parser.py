@@ -54,6 +54,7 @@ def add_analysis_options(parser, modes=True):
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     parser.add_argument("--json", action="store_true", help="print JSON on stdout")
 
+
 def build_parser():
     from ..analysis.dynamical import VARIANTS
     from ..analysis.strain import EXPERIMENT_MOBILIZED

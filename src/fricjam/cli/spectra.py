@@ -34,6 +34,7 @@ def compute_modes(inputs, args):
         out.append(m)
     return out
 
+
 def cmd_modes(args):
     from ..core.store import check_output_dir
     from ..io.hdf5 import save_modes
@@ -63,6 +64,7 @@ def cmd_modes(args):
     if args.out:
         print(f"wrote {args.out}")
     return 0
+
 
 def cmd_dos(args):
     from ..analysis.dos import density_of_states
@@ -101,6 +103,7 @@ def cmd_dos(args):
         print(f"wrote {args.plot}")
     return 0
 
+
 def cmd_moduli(args):
     from ..analysis.elasticity import FloppyNetworkError, elastic_moduli
 
@@ -131,6 +134,7 @@ def cmd_moduli(args):
                   f"{r['K']:10.4g} {r['G']:10.4g} {r['K/p^(1/3)']:8.4f} {r['G/p^(1/3)']:8.4f} "
                   f"{r['G/K']:7.4f} {r['K_affine']:10.4g} {r['G_affine']:10.4g}")
     return 0 if all("error" not in r for r in rows) else 4
+
 
 def cmd_strain(args):
     from ..analysis.elasticity import FloppyNetworkError, elastic_moduli
@@ -176,6 +180,7 @@ def cmd_strain(args):
               "try a smaller --eps", file=sys.stderr)
     return 0 if valid else 4
 
+
 def group_modes(modes):
     """Modes grouped into states by (mu, p target, analysis options), in first-seen order."""
     groups = {}
@@ -187,11 +192,12 @@ def group_modes(modes):
               (", kpm" if k[5] else "") for k in groups]
     return labels, list(groups.values())
 
+
 def cmd_omega_star(args):
     from ..analysis.collapse import omega_star, window_scan
     from ..analysis.dos import density_of_states
     from ..analysis.spectrum import Spectrum, UnresolvedStateError
-    from ..core.store import check_output_dir
+    from ..core.store import check_output_dir, jsonable
     from ..viz.plotting import plot_collapse, plot_window_scan, save_figure
 
     args.accept_modes = True
@@ -221,9 +227,8 @@ def cmd_omega_star(args):
     if args.scan_plot:
         overlaps, scan = window_scan(states, reference=res.reference, scale=scale, offset=args.offset)
         save_figure(plot_window_scan(overlaps, scan, labels), args.scan_plot)
-        out["window_scan"] = {"overlaps": overlaps.tolist(),
-                              "omega_star": [[None if not np.isfinite(v) else float(v) for v in r]
-                                             for r in scan]}
+        out["window_scan"] = jsonable({"overlaps": overlaps.tolist(), "omega_star": scan.tolist()},
+                                      nonfinite="null")
     if args.json:
         json.dump(out, sys.stdout, indent=2)
         print()

@@ -51,6 +51,7 @@ def cmd_study_run(args):
         return 5
     return 0
 
+
 def cmd_fit(args):
     from ..analysis.claims import CLAIMS, fit_claims
     from ..studies.results import load_results
@@ -88,6 +89,7 @@ def cmd_fit(args):
         print(f"z, mu={mu:<6} z_J (beta=1/3) {zj:<20} beta free: {beta:<16} {g['verdict']}")
     return 0
 
+
 def cmd_study_status(args):
     from ..studies.study import status
 
@@ -105,6 +107,7 @@ def cmd_study_status(args):
               f"{f['status']}: {f['reason']}")
     return 0
 
+
 def cmd_study_collect(args):
     from ..studies.results import collect
 
@@ -120,12 +123,14 @@ def cmd_study_collect(args):
               f"{res.root}/ ({', '.join(out['files'])})")
     return 0
 
+
 def cmd_figures(args):
     from ..viz.figures import make_figures
 
     paths = make_figures(args.root, args.out)
     print(f"wrote {len(paths)} files to {paths[0].parent}/")
     return 0
+
 
 def cmd_report(args):
     from ..viz.report import write_report

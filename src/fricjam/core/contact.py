@@ -176,11 +176,10 @@ def mobilization(f_n, f_t, mu):
 
 
 def at_coulomb_cap(f_n, f_t, mu, tol):
-    """Contacts at the Coulomb cap within relative tolerance ``tol``: |f_t| >= (1 - tol) mu f_n
-    (none where there is no cone, mu = 0 or inf)."""
-    if mu == 0 or math.isinf(mu):
-        return np.zeros(np.shape(f_n), dtype=bool)
-    return np.abs(f_t) >= (1 - tol) * mu * f_n
+    """Contacts at the Coulomb cap within relative tolerance ``tol``: mobilization |f_t| / (mu f_n)
+    >= 1 - tol (none where there is no cone, mu = 0 or inf); the definition of a fully mobilized
+    contact."""
+    return mobilization(f_n, f_t, mu) >= 1.0 - tol
 
 
 def tangential_overlap_rate(f_t, delta):

@@ -30,6 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .contact import at_coulomb_cap
+
 #: default relative force threshold of a force-bearing contact
 F_TOL = 1e-8
 #: default relative tolerance of a fully mobilized contact, |f_t| >= (1 - tol) mu f_n
@@ -214,8 +216,8 @@ def contact_network(packing, friction="packing", *, f_tol=F_TOL, mobilized_tol=M
     contacts = bearing & ~(rattler[pairs[:, 0]] | rattler[pairs[:, 1]])
     if friction == "off":
         mobilized = np.zeros_like(contacts)
-    else:  # Packing.mobilization is 0 at mu = 0 and mu = inf
-        mobilized = contacts & (packing.mobilization >= 1.0 - mobilized_tol)
+    else:  # no cone at mu = 0 and mu = inf
+        mobilized = contacts & at_coulomb_cap(packing.f_n, packing.f_t, packing.mu, mobilized_tol)
     n_live = int(np.count_nonzero(~rattler))
     n_c = int(np.count_nonzero(contacts))
     n_mob = int(np.count_nonzero(mobilized))

@@ -65,6 +65,7 @@ from ..core.contact import contact_frequency, hertz, overlap_at_pressure
 from ..core.grains import masses
 from ..core.network import force_bearing, rattlers
 from ..core.packing import Convergence, Packing
+from ..core.store import jsonable
 from .engine import NonFiniteError
 from .integrate import INFLATE_RAMP, MODE_FIRE, MODE_MD, Control
 from .settings import Tolerances
@@ -502,8 +503,7 @@ def to_packing(e, prep, p_target, seed, meta):
     reason = r["reason"]
     if stable and not converged:
         reason = "criteria lost in the final rescale"
-    stages = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-               for k, v in st.items()} for st in r["stages"]]
+    stages = jsonable(r["stages"], nonfinite="null")
     conv = Convergence(
         converged=converged, pressure_error=res["pressure_error"],
         force_residual=res["force_residual"], torque_residual=res["torque_residual"],

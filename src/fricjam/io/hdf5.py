@@ -1,13 +1,5 @@
-"""HDF5 storage: packings (one file per packing, float64, bit-exact) and vibrational modes.
-
-Packing layout (schema version :data:`SCHEMA`):
-
-* root attributes: ``format = "fricjam-packing"``, ``schema``, ``fricjam_version``, scalars
-  (``shape``, ``density``, ``pressure_target``, ``pressure``, ``phi``, ``seed``), and JSON strings
-  ``law``, ``protocol``, ``convergence``;
-* one dataset per array of :class:`fricjam.Packing` (``positions``, ``radii``, ``cell``, ...,
-  ``contact_history``, ``stress``), float64 except ``contact_pairs`` (int64), each with a
-  ``units`` attribute.
+"""The modes file: vibrational spectra of packings in HDF5 (the packing file is described in
+:mod:`fricjam.core.packing`).
 
 Modes layout (format ``"fricjam-modes"``, schema :data:`MODES_SCHEMA`): one group ``modes_0000``,
 ``modes_0001``, ... per packing, with attributes ``method`` (``"dense"``, ``"slice"``,

@@ -391,12 +391,8 @@ def read_lammps(atoms, pairs, law=None, shape="sphere", density=1.0, max_mismatc
     a, b, fn, fs = a[keep], b[keep], fn[keep], fs[keep]
     swap = a > b
     i, j = np.where(swap, b, a), np.where(swap, a, b)
-    from ..core.box import wrap
-
-    pos = wrap(pos, cell)
-    d = pos[j] - pos[i]
-    frac = d @ np.linalg.inv(cell).T
-    d = (frac - np.rint(frac)) @ cell.T
+    pos = _box.wrap(pos, cell)
+    d = _box.branch_vectors(pos, np.column_stack([i, j]), cell)
     n = d / np.linalg.norm(d, axis=1)[:, None]
     t = np.column_stack([-n[:, 1], n[:, 0]])
     # fs is the tangential force on the first listed atom; fricjam's f_t is on j along t

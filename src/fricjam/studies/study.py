@@ -27,14 +27,12 @@ import hashlib
 import json
 import math
 import os
-import sys
 import time
 import tomllib
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
-from tqdm import tqdm
-
+from .._progress import progress_bar
 from .._version import __version__
 from ..core.store import atomic_write, jsonable
 
@@ -451,9 +449,8 @@ def run_study(study, root, executor=None, progress=True):
     executor = executor or LocalExecutor()
     total = len(study.tasks())
     # a live bar on a terminal, a line every 10 s in a log
-    with tqdm(total=total, initial=total - len(todo), unit="task", desc=study.name,
-              disable=not progress, mininterval=0.2 if sys.stderr.isatty() else 10.0,
-              dynamic_ncols=True) as bar:
+    with progress_bar(total=total, initial=total - len(todo), unit="task", desc=study.name,
+                      disable=not progress) as bar:
         for _ in executor.map(run_task, todo, root):
             bar.update(1)
     return len(todo)
