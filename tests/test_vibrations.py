@@ -456,3 +456,16 @@ def test_two_zero_modes_at_low_pressure_n256(mu, friction):
     low = vibrational_modes(pk, friction=friction, k=20)
     np.testing.assert_allclose(low.eigenvalues[2:], vibrational_modes(pk, friction=friction).eigenvalues[2:20],
                                rtol=1e-8)
+
+
+def test_a_packing_moved_after_preparation_is_refused(frictional_packing):
+    """Its contacts are evaluated from the stored state; a grain moved since then changes the
+    stored overlaps, and the analysis refuses the packing instead of linearizing something else."""
+    pk = frictional_packing
+    i = int(pk.contact_pairs[0, 0])
+    moved = pk.positions.copy()
+    moved[i] += 1e-3
+    with pytest.raises(ValueError, match="modified after preparation"):
+        dynamical_matrix(pk.replace(positions=moved))
+    assert len(pk.contacts) == len(pk.contact_pairs)
+    np.testing.assert_array_equal(pk.contacts.f_n, pk.f_n)  # the stored forces, bit for bit

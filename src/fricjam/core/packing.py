@@ -203,11 +203,14 @@ class Packing:
         Raises
         ------
         ValueError
-            If a stored contact does not overlap: the arrays were modified after preparation.
+            If the stored contacts no longer overlap as stored (relative 1e-9): positions or radii
+            were modified after preparation.  (Pairs that came to overlap anew are not searched
+            for here; the DEM engine's neighbour list does that.)
         """
         c = evaluate_contacts(self.positions, self.radii, self.cell, law or self.law,
                               self.contact_pairs, self.contact_history, self.shape)
-        if len(c) != len(self.contact_pairs):
+        if len(c) != len(self.contact_pairs) or not np.allclose(c.overlap, self.overlap,
+                                                                  rtol=1e-9, atol=0.0):
             raise ValueError("the packing's contact list does not match its positions and radii "
                              "(was it modified after preparation?)")
         return c
