@@ -47,10 +47,13 @@ PRESETS = {
     # below omega* (~1.2 / sqrt(N(omega < omega*)) in ln omega*, about 5 % where Delta z >= 0.3);
     # spectra by "auto" (fricjam.analysis.collapse.collapse_modes): dense up to N ~ 2000, above it the
     # exact modes below 5 omega* by slicing, omega* estimated from KPM (at N = 4096 about 15 % of
-    # the modes, a quarter of the dense time); the method and cut are recorded per task
+    # the modes, a quarter of the dense time); the method and cut are recorded per task.
+    # Measured on 2 cores (2026-12-16, README): a task costs ~1.5 core-s at N = 256, ~8.5 at 1024
+    # and ~100 at 4096 (preparation 7-124 s from p = 1e-3 to 1e-6, spectra 15-50 s), so 2
+    # realizations at N = 4096 (the grains of 8 at 1024) keep the preset near an hour; 3 took ~1.5 h
     "scaling": {"name": "scaling", "n": [256, 1024, 4096], "mu": [0, "0+", 1, "inf"],
                 "pressure": [1e-6, 4e-6, 1.6e-5, 6.4e-5, 2.5e-4, 1e-3],
-                "realizations": {"256": 24, "1024": 8, "4096": 3}, "seed": 0},
+                "realizations": {"256": 24, "1024": 8, "4096": 2}, "seed": 0},
 }
 _TOP = {"name", "n", "mu", "pressure", "realizations", "seed", "law", "protocol", "tolerances",
         "analysis"}
