@@ -26,6 +26,12 @@ BIN_WIDTH = 0.05
 _OPTIONS = ("variant", "friction", "mobilized", "mu")
 
 
+def bin_edges(lo, hi, width):
+    """Edges ``lo, lo + width, ...`` of bins of ``width`` that cover [lo, hi]."""
+    edges = lo + width * np.arange(int(math.ceil((hi - lo) / width)) + 1)
+    return edges if edges[-1] >= hi else np.append(edges, edges[-1] + width)
+
+
 @dataclass(frozen=True)
 class DensityOfStates:
     """Pooled vibrational spectrum of one state.
@@ -100,10 +106,7 @@ class DensityOfStates:
         hi = self.omega[-1] if self.complete else self.omega_max
         lo = min(0.0, float(self.omega[0]))
         if bins is None:
-            width = bin_width or (BIN_WIDTH if self.scaled else max(hi - lo, 1e-300) / 50)
-            bins = lo + width * np.arange(int(math.ceil((hi - lo) / width)) + 1)
-            if bins[-1] < hi:
-                bins = np.append(bins, bins[-1] + width)
+            bins = bin_edges(lo, hi, bin_width or (BIN_WIDTH if self.scaled else max(hi - lo, 1e-300) / 50))
         counts, edges = np.histogram(self.omega, bins=bins)
         density = counts / (self.n_modes * np.diff(edges))
         return edges, np.where(edges[1:] <= self.omega_max * (1 + 1e-12), density, np.nan)
@@ -203,8 +206,7 @@ class KPMDensity:
         :meth:`DensityOfStates.histogram`."""
         hi = self.omega_max
         if bins is None:
-            width = bin_width or (BIN_WIDTH if self.scaled else hi / 50)
-            bins = width * np.arange(int(math.ceil(hi / width)) + 1)
+            bins = bin_edges(0.0, hi, bin_width or (BIN_WIDTH if self.scaled else hi / 50))
         edges = np.asarray(bins, dtype=float) if not np.isscalar(bins) else np.linspace(0, hi, int(bins) + 1)
         i = self.integrated(np.maximum(edges, 0.0))
         i[edges <= 0] = 0.0

@@ -29,7 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-BIN_WIDTH = 0.05
+from ..analysis.dos import BIN_WIDTH
+
 IDOS_GRID = np.geomspace(1e-3, 20.0, 400)
 OVERLAPS = np.geomspace(1.5, 8.0, 10)
 #: bin edges of the f_n / <f_n> PDF (larger forces are counted in the normalization only)
