@@ -77,13 +77,13 @@ def coincident_pair_at(n, law):
 CACHE_PROBE = textwrap.dedent("""
     import numpy as np
     from fricjam.core.contact import ContactLaw
-    from fricjam.core.forces import NO_STRAIN, contact_forces
+    from fricjam.core.forces import NO_STRAIN, GrainLoads, Increments, PairList, contact_forces
     pos = np.array([[0.0, 0.0], [0.9, 0.0]])
-    out = np.zeros((2, 2)), np.zeros(2), np.zeros(2)
-    virial, _ = contact_forces(pos, np.zeros((2, 2)), np.zeros(2), NO_STRAIN, np.array([0.5, 0.5]),
-                               np.eye(2) * 10, np.eye(2) / 10, np.array([0]), np.array([1]), 1,
-                               np.zeros((1, 3)), ContactLaw(mu=0.0).params(), 2.5, *out, False,
-                               np.zeros((1, 13)))
+    loads = GrainLoads(np.zeros((2, 2)), np.zeros(2), np.zeros(2))
+    virial, _ = contact_forces(pos, np.array([0.5, 0.5]), np.eye(2) * 10, np.eye(2) / 10,
+                               PairList(np.array([0]), np.array([1]), np.zeros((1, 3))), 1,
+                               Increments(np.zeros((2, 2)), np.zeros(2), NO_STRAIN),
+                               ContactLaw(mu=0.0).params(), 2.5, loads, np.zeros((0, 13)))
     print(repr(virial))
 """)
 
@@ -114,6 +114,50 @@ def test_kernel_cache_sees_edits_of_the_contact_law(tmp_path):
 
 needs_two_threads = pytest.mark.skipif(
     __import__("numba").config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
+
+
+@needs_two_threads
+@pytest.mark.parametrize("mu", [0.0, 0.5])
+def test_threaded_force_loop_gives_the_serial_bits(frictional_packing, mu):
+    """One evaluation with random increments: the threaded loop writes every output of the serial
+    one (forces, torques, stiffness sums, the advanced history, virial, count) bit for bit.  (numba
+    0.68 dropped the stiffness writes when the parallel loop took its arrays in a tuple.)"""
+    import numba
+
+    from fricjam.core.forces import (
+        NO_STRAIN, Gather, GrainLoads, Increments, PairList, contact_forces, contact_forces_threaded,
+        incidence)
+
+    pk = frictional_packing if mu else frictional_packing.replace(law=fricjam.ContactLaw(mu=0.0))
+    e = Engine.from_packing(pk, threads=1)
+    k, n = e.n_pairs, e.n
+    rng = np.random.default_rng(4)
+    moved = Increments(rng.normal(0, 1e-3, (n, 2)), rng.normal(0, 1e-3, n), NO_STRAIN)
+    runs = []
+    for kernel in ("serial", "threaded"):
+        pairs = PairList(e.pi[:k].copy(), e.pj[:k].copy(), e.hist[:k].copy())
+        loads = GrainLoads(np.full((n, 2), np.nan), np.full(n, np.nan), np.full(n, np.nan))
+        law = pk.law.params()
+        if kernel == "serial":
+            out = contact_forces(e.pos, e.radii, e.cell, e.cell_inv, pairs, k, moved, law,
+                                 e.inv_ci, loads, np.zeros((0, 13)))
+        else:
+            gather = Gather(np.zeros(n + 1, dtype=np.int64), np.zeros(2 * k, dtype=np.int64),
+                            np.zeros((k, 6)))
+            incidence(n, pairs, k, gather)
+            saved = numba.get_num_threads()
+            numba.set_num_threads(2)
+            try:
+                out = contact_forces_threaded(e.pos, e.radii, e.cell, e.cell_inv, pairs, k, moved,
+                                              law, e.inv_ci, loads, gather)
+            finally:
+                numba.set_num_threads(saved)
+        runs.append((out, loads, pairs.hist))
+    (v1, c1), loads1, hist1 = runs[0]
+    (v2, c2), loads2, hist2 = runs[1]
+    assert (v1, c1) == (v2, c2) and c1 > 0
+    for a, b in zip((*loads1, hist1), (*loads2, hist2)):
+        np.testing.assert_array_equal(a, b)
 
 
 @needs_two_threads

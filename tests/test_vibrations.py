@@ -425,6 +425,50 @@ def test_bad_analysis_options_are_named(frictional_packing):
         vibrational_modes(bad, force=True, allow_unconverged=True)
 
 
+def test_analysis_options_value_is_the_keyword_form(frictional_packing, frictionless_packing):
+    """One AnalysisOptions value means exactly the keywords it holds, in every analysis; the
+    positional form (variant, friction, mobilized) keeps working; a field given over the value
+    replaces it; errors name the option."""
+    from fricjam.analysis.collapse import collapse_modes
+    from fricjam.analysis.options import AnalysisOptions
+
+    pk = frictional_packing
+    opts = AnalysisOptions(variant="full", mobilized="slip", f_tol=0.0, remove_rattlers=False)
+    by_value = dynamical_matrix(pk, options=opts)
+    by_keywords = dynamical_matrix(pk, "full", mobilized="slip", f_tol=0.0, remove_rattlers=False)
+    assert by_value.options == opts == by_keywords.options
+    assert (by_value.variant, by_value.friction, by_value.mobilized) == ("full", "packing", "slip")
+    assert (by_value.stiffness != by_keywords.stiffness).nnz == 0
+    # a field over the value replaces it; the value itself is unchanged (frozen)
+    leiden = dynamical_matrix(pk, options=opts, variant="leiden")
+    assert leiden.variant == "leiden" and opts.variant == "full" and leiden.symmetric
+    assert (leiden.stiffness != dynamical_matrix(pk, "leiden", mobilized="slip", f_tol=0.0,
+                                                 remove_rattlers=False).stiffness).nnz == 0
+    m_value = fricjam.elastic_moduli(pk, options=AnalysisOptions(variant="full"))
+    m_kw = fricjam.elastic_moduli(pk, "full")
+    np.testing.assert_array_equal(m_value.tensor, m_kw.tensor)
+    assert m_value.meta["variant"] == "full"
+    modes = vibrational_modes(pk, options=AnalysisOptions(mobilized="slip"))
+    np.testing.assert_array_equal(modes.eigenvalues, vibrational_modes(pk, mobilized="slip").eigenvalues)
+    assert modes.meta["mobilized"] == "slip"
+    # the collapse analyses a frictionless packing at mu = 0+ unless told otherwise
+    assert collapse_modes(frictionless_packing).meta["friction"] == "on"
+    assert collapse_modes(frictionless_packing, options=AnalysisOptions()).meta["friction"] == "packing"
+    with pytest.raises(TypeError, match="unknown analysis option.*f_toll.*the options are variant"):
+        dynamical_matrix(pk, f_toll=0.0)
+    with pytest.raises(TypeError, match="variant given both positionally and as a keyword"):
+        dynamical_matrix(pk, "full", variant="leiden")
+    with pytest.raises(TypeError, match="at most 3 positional options"):
+        dynamical_matrix(pk, "full", "on", "stick", "extra")
+    with pytest.raises(TypeError, match="options must be an AnalysisOptions"):
+        dynamical_matrix(pk, options={"variant": "full"})
+    for kwargs, needle in (({"mobilized_tol": 1.0}, "mobilized_tol must be in"),
+                           ({"f_tol": math.inf}, "f_tol must be a finite"),
+                           ({"remove_rattlers": "yes"}, "remove_rattlers must be True or False")):
+        with pytest.raises(ValueError, match=needle):
+            AnalysisOptions(**kwargs)
+
+
 def test_slip_counting_of_generalized_isostaticity(frictional_packing):
     """Maxwell counting with free slip: 3 N' coordinates, 2 constraints per sticking contact and 1
     per slipping one, so at least N' (3 + n_m - z) zero modes (physics.md 7)."""

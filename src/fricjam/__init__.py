@@ -10,6 +10,8 @@ Quick tour::
     modes = fricjam.vibrational_modes(packing)       # translations + rotations, rattlers removed
     dos = fricjam.density_of_states([modes])         # frequencies / p^(1/6)
     moduli = fricjam.elastic_moduli(packing)         # K, G, tensor by linear response
+    mu0plus = fricjam.AnalysisOptions(friction="on")  # one value for every analysis's options
+    fricjam.vibrational_modes(frictionless_packing, options=mu0plus)
     check = fricjam.strain_experiment(packing)       # the same by a small-strain DEM run
 """
 
@@ -22,6 +24,7 @@ from .analysis.dynamical import DynamicalMatrix, dynamical_matrix
 from .analysis.elasticity import FloppyNetworkError, Moduli, elastic_moduli
 from .analysis.fits import PowerLaw, fit_offset_power_law, fit_power_law
 from .analysis.modes import Modes, vibrational_modes
+from .analysis.options import AnalysisOptions
 from .analysis.spectrum import Spectrum
 from .analysis.strain import StrainResponse, strain_experiment
 from .core.contact import ContactLaw
@@ -34,7 +37,7 @@ from .dem.settings import Protocol, Tolerances
 from .io.hdf5 import load_modes, save_modes
 from .io.interchange import read_lammps, read_xyz, write_gsd, write_lammps, write_xyz
 
-__all__ = ["ContactLaw", "Convergence", "DensityOfStates", "DynamicalMatrix", "Engine",
+__all__ = ["AnalysisOptions", "ContactLaw", "Convergence", "DensityOfStates", "DynamicalMatrix", "Engine",
            "FloppyNetworkError", "Modes", "Moduli", "Network", "OmegaStar", "Packing", "PowerLaw",
            "Protocol", "Spectrum", "StrainResponse", "Tolerances", "contact_network",
            "density_of_states", "dynamical_matrix", "elastic_moduli", "fit_offset_power_law",

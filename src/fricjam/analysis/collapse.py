@@ -57,6 +57,7 @@ import numpy as np
 
 from ..core.store import jsonable
 from .kpm import RESOLUTION_FRACTION, KPMSpectrum
+from .options import AnalysisOptions
 from .spectrum import (
     MIN_MODES,
     Spectrum,
@@ -427,8 +428,8 @@ CUT_FACTOR = 5.0
 SLICE_MAX_FRACTION = 0.5
 
 
-def collapse_modes(packing, variant="leiden", friction="on", mobilized="stick", method="auto",
-                   dense_max_dof=None, cut_factor=CUT_FACTOR, source=None):
+def collapse_modes(packing, *matrix, method="auto", dense_max_dof=None, cut_factor=CUT_FACTOR,
+                   source=None, options=None, **keywords):
     """The spectrum of one packing as the omega* collapse needs it.
 
     ``method="auto"``: the whole spectrum densely up to
@@ -439,6 +440,21 @@ def collapse_modes(packing, variant="leiden", friction="on", mobilized="stick", 
     modes, or the KPM spectrum resolves no crossover, the spectrum is dense after all.  The choice
     is recorded in ``meta["cut_choice"]``.  Any other ``method`` is passed to
     :func:`fricjam.analysis.modes.vibrational_modes` unchanged.
+
+    Parameters
+    ----------
+    packing : Packing
+    *matrix, options, **keywords
+        The matrix and its network, as for :func:`fricjam.analysis.dynamical.dynamical_matrix`,
+        except that the default is ``AnalysisOptions(friction="on")``: a frictionless packing
+        is analysed at mu = 0+.
+    method : {"auto", "dense", "slice", "kpm"}
+    dense_max_dof : int, optional
+        Largest matrix solved densely (default :data:`fricjam.analysis.modes.AUTO_DENSE_MAX_DOF`).
+    cut_factor : float
+        Slicing reaches ``cut_factor`` times the KPM estimate of omega*, above the window's top.
+    source : str, optional
+        Where the packing came from (recorded in ``meta``).
 
     Returns
     -------
@@ -453,7 +469,9 @@ def collapse_modes(packing, variant="leiden", friction="on", mobilized="stick", 
     limit = AUTO_DENSE_MAX_DOF if dense_max_dof is None else dense_max_dof
     if not (isinstance(limit, int) and limit >= 1):
         raise ValueError(f"dense_max_dof must be a positive integer, got {dense_max_dof!r}")
-    options = dict(variant=variant, friction=friction, mobilized=mobilized, source=source)
+    # the collapse is of the frictional spectrum: a frictionless packing is taken at mu = 0+
+    options = AnalysisOptions.of(options or AnalysisOptions(friction="on"), *matrix, **keywords)
+    options = dict(options=options, source=source)
     if method != "auto":
         return vibrational_modes(packing, method=method, **options)
     # "auto" below the limit is dense, above it KPM

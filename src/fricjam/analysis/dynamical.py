@@ -50,18 +50,9 @@ import scipy.sparse as sp
 
 from ..core.contact import tangential_overlap_rate
 from ..core.grains import masses
-from ..core.network import (
-    F_TOL,
-    MOBILIZED_TOL,
-    check_friction,
-    contact_network,
-    min_contacts,
-)
+from ..core.network import contact_network, min_contacts
+from .options import MOBILIZED, VARIANTS, AnalysisOptions, check_options  # noqa: F401 (re-exported)
 
-#: matrix variants (module docstring)
-VARIANTS = ("leiden", "full", "unstressed")
-#: treatments of fully mobilized contacts
-MOBILIZED = ("stick", "slip")
 #: number of global translations, the zero modes every periodic packing has
 N_TRANSLATIONS = 2
 
@@ -93,8 +84,8 @@ class DynamicalMatrix:
         Diagonal of M: ``m, m, c_I m`` per grain [mass].
     network : fricjam.core.network.Network
         Grains and contacts that enter.
-    variant, friction, mobilized : str
-        The options in force.
+    options : fricjam.analysis.options.AnalysisOptions
+        The options in force (``variant``, ``friction``, ``mobilized`` are also attributes).
     pressure : float
         Achieved pressure p / (E_eff <D>) of the packing.
     symmetric : bool
@@ -106,12 +97,22 @@ class DynamicalMatrix:
     stiffness: sp.csr_array
     mass: np.ndarray
     network: object
-    variant: str
-    friction: str
-    mobilized: str
+    options: AnalysisOptions
     pressure: float
     symmetric: bool
     contacts: "ContactBlocks"
+
+    @property
+    def variant(self):
+        return self.options.variant
+
+    @property
+    def friction(self):
+        return self.options.friction
+
+    @property
+    def mobilized(self):
+        return self.options.mobilized
 
     @property
     def dof_per_grain(self):
@@ -133,15 +134,6 @@ class DynamicalMatrix:
         t[0::d, 0] = 1.0
         t[1::d, 1] = 1.0
         return t
-
-
-def check_options(variant, friction, mobilized):
-    """Raise a clear ValueError for an unknown option."""
-    if variant not in VARIANTS:
-        raise ValueError(f"variant must be one of {list(VARIANTS)}, got {variant!r}")
-    check_friction(friction)
-    if mobilized not in MOBILIZED:
-        raise ValueError(f"mobilized must be one of {list(MOBILIZED)}, got {mobilized!r}")
 
 
 def check_converged(packing, allow_unconverged):
@@ -166,36 +158,27 @@ def unconverged_alias(function):
 
 
 @unconverged_alias
-def dynamical_matrix(packing, variant="leiden", friction="packing", mobilized="stick", *,
-                     f_tol=F_TOL, mobilized_tol=MOBILIZED_TOL, remove_rattlers=True,
-                     allow_unconverged=False):
+def dynamical_matrix(packing, *matrix, options=None, **keywords):
     """Assemble the stiffness and mass matrices of a packing.
 
     Parameters
     ----------
     packing : Packing
-    variant : {"leiden", "full", "unstressed"}
-        Which terms enter (module docstring).
-    friction : {"packing", "on", "off"}
-        ``"on"`` switches tangential springs on for a frictionless packing (mu = 0+), ``"off"``
-        keeps translations only (see :mod:`fricjam.core.network`).
-    mobilized : {"stick", "slip"}
-        Treatment of fully mobilized contacts.
-    f_tol, mobilized_tol : float
-        Thresholds of :func:`fricjam.core.network.contact_network`.
-    remove_rattlers : bool
-        Exclude rattlers (default).  With False every grain and every force-bearing contact enters.
-    allow_unconverged : bool
-        Analyse a packing that is not converged.
+    *matrix, **keywords
+        Fields of :class:`~fricjam.analysis.options.AnalysisOptions` (``variant``, ``friction``,
+        ``mobilized`` may be positional, in that order), applied over ``options``.
+    options : AnalysisOptions, optional
+        Which matrix and which network (default: ``AnalysisOptions()``, the Leiden matrix of the
+        packing's own friction, mobilized contacts sticking, rattlers removed).
 
     Returns
     -------
     DynamicalMatrix
     """
-    check_options(variant, friction, mobilized)
-    check_converged(packing, allow_unconverged)
-    net = contact_network(packing, friction, f_tol=f_tol, mobilized_tol=mobilized_tol,
-                          remove_rattlers=remove_rattlers)
+    options = AnalysisOptions.of(options, *matrix, **keywords)
+    variant, friction, mobilized = options.variant, options.friction, options.mobilized
+    check_converged(packing, options.allow_unconverged)
+    net = contact_network(packing, **options.network())
     if net.n_grains == 0:
         need = min_contacts(packing.law.frictional and friction != "off")
         raise ValueError(f"every grain is a rattler under the rule of friction={friction!r} "
@@ -242,8 +225,8 @@ def dynamical_matrix(packing, variant="leiden", friction="packing", mobilized="s
     live = ~net.rattler
     m, inertia = masses(packing.radii[live], packing.shape, packing.density)
     mass = np.stack([m, m, inertia / packing.radii[live] ** 2][:d], axis=1).ravel()
-    return DynamicalMatrix(stiffness=stiffness, mass=mass, network=net, variant=variant,
-                           friction=friction, mobilized=mobilized, pressure=packing.pressure,
+    return DynamicalMatrix(stiffness=stiffness, mass=mass, network=net, options=options,
+                           pressure=packing.pressure,
                            symmetric=variant != "full" or not (rotations and f_t.any()),
                            contacts=pieces)
 

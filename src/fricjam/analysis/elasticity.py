@@ -53,7 +53,6 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from ..core.network import F_TOL, MOBILIZED_TOL
 from ..core.store import jsonable
 from .dynamical import N_TRANSLATIONS, dynamical_matrix, unconverged_alias
 from .modes import ZERO_TOL, spectrum_edge
@@ -176,16 +175,15 @@ def moduli_from_tensor(c):
 
 
 @unconverged_alias
-def elastic_moduli(packing, variant="leiden", friction="packing", mobilized="stick", *,
-                   f_tol=F_TOL, mobilized_tol=MOBILIZED_TOL, remove_rattlers=True,
-                   check_floppy=True, allow_unconverged=False):
+def elastic_moduli(packing, *matrix, check_floppy=True, options=None, **keywords):
     """Bulk and shear moduli and the elastic tensor of a packing by linear response.
 
     Parameters
     ----------
     packing : Packing
-    variant, friction, mobilized, f_tol, mobilized_tol, remove_rattlers, allow_unconverged
-        As for :func:`fricjam.analysis.dynamical.dynamical_matrix`.
+    *matrix, options, **keywords
+        The matrix and its network: an :class:`~fricjam.analysis.options.AnalysisOptions` and
+        fields of it over it, as for :func:`fricjam.analysis.dynamical.dynamical_matrix`.
     check_floppy : bool
         Count the zero and unstable modes of the dynamical matrix first (a sparse shift-invert
         solve for a few modes) and raise :class:`FloppyNetworkError` if there are more than the
@@ -195,9 +193,7 @@ def elastic_moduli(packing, variant="leiden", friction="packing", mobilized="sti
     -------
     Moduli
     """
-    dm = dynamical_matrix(packing, variant, friction, mobilized, f_tol=f_tol,
-                          mobilized_tol=mobilized_tol, remove_rattlers=remove_rattlers,
-                          allow_unconverged=allow_unconverged)
+    dm = dynamical_matrix(packing, *matrix, options=options, **keywords)
     net = dm.network
     if check_floppy:
         zero, negative, bound = spectrum_edge(dm, ZERO_TOL)
@@ -207,7 +203,7 @@ def elastic_moduli(packing, variant="leiden", friction="packing", mobilized="sti
                 f"the network has {least}{zero - N_TRANSLATIONS} floppy mode(s) besides the 2 "
                 f"translations and {negative} unstable mode(s) (N' = {net.n_grains}, "
                 f"z = {net.z:.4f}, generalized z_iso = 3 + n_m = {net.z_iso_m:.4f}, rattlers "
-                f"{'removed' if remove_rattlers else 'kept'}): its moduli are not defined")
+                f"{'removed' if dm.options.remove_rattlers else 'kept'}): its moduli are not defined")
     c = dm.contacts
     d = c.d
     blocks, dof, r, f = c.blocks, c.dof, c.branch, c.force
@@ -240,7 +236,8 @@ def elastic_moduli(packing, variant="leiden", friction="packing", mobilized="sti
     energy = energy_convention(tensor, sigma)
     k_u, g_u, _, _ = moduli_from_tensor(energy)
     meta = {"n": packing.n, "mu": packing.mu, "pressure_target": packing.pressure_target,
-            "seed": packing.seed, "variant": variant, "friction": friction, "mobilized": mobilized,
+            "seed": packing.seed, "variant": dm.variant, "friction": dm.friction,
+            "mobilized": dm.mobilized,
             "tangential": packing.law.tangential, "network": net.summary()}
     return Moduli(tensor=tensor, affine_tensor=affine, bulk=k, shear=g, shear_1=g1,
                   shear_2=g2, affine_bulk=k_aff, affine_shear=g_aff, pressure=packing.pressure,

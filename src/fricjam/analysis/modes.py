@@ -45,6 +45,7 @@ import scipy.sparse.linalg as spla
 from ..core.store import jsonable
 from .dynamical import N_TRANSLATIONS, dynamical_matrix, unconverged_alias
 from .kpm import kpm_spectrum
+from .options import AnalysisOptions
 from .slicing import eigenvalues_below, lanczos_start
 
 #: largest matrix solved densely at all (N = 5000 grains with rotations)
@@ -170,18 +171,18 @@ class Modes:
 
 
 @unconverged_alias
-def vibrational_modes(packing, variant="leiden", friction="packing", mobilized="stick", *,
-                      k=None, vectors=False, method="auto", omega_max=None, n_moments=None,
-                      n_vectors=None, resolution=None, seed=0, dense_max=DENSE_MAX_DOF,
-                      zero_tol=ZERO_TOL, allow_unconverged=False, source=None, progress=None,
-                      **network):
+def vibrational_modes(packing, *matrix, k=None, vectors=False, method="auto", omega_max=None,
+                      n_moments=None, n_vectors=None, resolution=None, seed=0,
+                      dense_max=DENSE_MAX_DOF, zero_tol=ZERO_TOL, source=None, progress=None,
+                      options=None, **keywords):
     """Eigenmodes, or the KPM spectral density, of a packing's dynamical matrix.
 
     Parameters
     ----------
     packing : Packing
-    variant, friction, mobilized : str
-        Matrix options of :func:`fricjam.analysis.dynamical.dynamical_matrix`.
+    *matrix, options, **keywords
+        The matrix and its network: an :class:`~fricjam.analysis.options.AnalysisOptions` and
+        fields of it over it, as for :func:`fricjam.analysis.dynamical.dynamical_matrix`.
     k : int, optional
         Compute only the lowest ``k`` modes (sparse shift-invert; method ``"lowest"``).
     vectors : bool
@@ -203,19 +204,16 @@ def vibrational_modes(packing, variant="leiden", friction="packing", mobilized="
         Largest matrix solved densely.
     zero_tol : float
         Relative eigenvalue threshold of a zero mode.
-    allow_unconverged : bool
-        Analyse a packing that is not converged.
     source : str, optional
         Where the packing came from (recorded in ``meta``).
     progress : callable, optional
         ``"slice"``: ``progress(found, total)`` after each slice.
-    **network
-        ``f_tol``, ``mobilized_tol``, ``remove_rattlers`` for the contact network.
 
     Returns
     -------
     Modes or fricjam.analysis.kpm.KPMSpectrum
     """
+    options = AnalysisOptions.of(options, *matrix, **keywords)
     if k is not None and (int(k) != k or k < N_TRANSLATIONS + 1):
         raise ValueError(f"k must be an integer >= {N_TRANSLATIONS + 1} (the translations and at "
                          f"least one vibrational mode), got {k!r}")
@@ -231,8 +229,7 @@ def vibrational_modes(packing, variant="leiden", friction="packing", mobilized="
     if method == "slice" and omega_max is None:
         raise ValueError("method 'slice' needs omega_max, the frequency below which every mode "
                          "is computed")
-    dm = dynamical_matrix(packing, variant, friction, mobilized,
-                          allow_unconverged=allow_unconverged, **network)
+    dm = dynamical_matrix(packing, options=options)
     d = dm.matrix()
     n = dm.n_dof
     if method == "auto":
@@ -241,7 +238,7 @@ def vibrational_modes(packing, variant="leiden", friction="packing", mobilized="
         else:
             method = "slice" if omega_max is not None else "kpm"
     if method in ("slice", "kpm") and not dm.symmetric:
-        raise ValueError(f"method {method!r} needs a symmetric matrix; the {variant!r} matrix of "
+        raise ValueError(f"method {method!r} needs a symmetric matrix; the {options.variant!r} matrix of "
                          "this packing is not (use method='dense')")
     if vectors and method in ("slice", "kpm"):
         raise ValueError(f"vectors are computed by the dense and lowest-k solvers, not {method!r}")
@@ -249,7 +246,7 @@ def vibrational_modes(packing, variant="leiden", friction="packing", mobilized="
     meta = jsonable({
         "n": packing.n, "mu": packing.mu, "pressure": packing.pressure,
         "pressure_target": packing.pressure_target, "seed": packing.seed,
-        "variant": variant, "friction": friction, "mobilized": mobilized,
+        "variant": options.variant, "friction": options.friction, "mobilized": options.mobilized,
         "tangential": packing.law.tangential, "lever_arm": packing.law.lever_arm,
         "shape": packing.shape, "converged": packing.converged, "source": source,
         "network": dm.network.summary(), "method": method,

@@ -152,7 +152,8 @@ def strain_experiment(packing, eps=None, *, mobilized="stick", tolerances=None, 
         For bad input, or if a relaxation misses the tolerances (budget exhausted, or the
         strained packing unjammed).
     """
-    from ..dem.protocol import relax, residuals
+    from ..dem.criteria import residuals
+    from ..dem.protocol import relax
     from ..dem.settings import Protocol, Tolerances
 
     if mobilized not in EXPERIMENT_MOBILIZED:

@@ -68,17 +68,25 @@ def num(value):
     return "-" if value is None else f"{value:.4g}"
 
 
+def analysis_options(args):
+    """The :class:`~fricjam.analysis.options.AnalysisOptions` of a command's matrix flags."""
+    from ..analysis.options import AnalysisOptions
+
+    return AnalysisOptions(variant=args.variant, friction=args.friction, mobilized=args.mobilized,
+                           allow_unconverged=args.allow_unconverged)
+
+
 def load_inputs(files, args):
     """Read packing and modes files, checking everything before any computation.
 
     Returns a list of (path, Packing or None, list of Modes or None).
     """
-    from ..analysis.dynamical import check_converged, check_options
+    from ..analysis.dynamical import check_converged
     from ..core.packing import FORMAT, load_packing
     from ..core.store import file_format
     from ..io.hdf5 import MODES_FORMAT, load_modes
 
-    check_options(args.variant, args.friction, args.mobilized)
+    analysis_options(args)  # checks the flags before any file is read
     inputs = []
     for f in files:
         kind = file_format(f)

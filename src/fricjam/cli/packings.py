@@ -5,13 +5,14 @@ import sys
 import time
 from pathlib import Path
 
-from .common import Progress, packing_filename
+from .common import Progress, analysis_options, packing_filename
 
 
 def cmd_pack(args):
     from ..core.contact import ContactLaw
     from ..dem import checkpoint
-    from ..dem.engine import NonFiniteError, check_threads
+    from ..dem.engine import NonFiniteError
+    from ..dem.threads import check_threads
     from ..dem.prepare import prepare
     from ..dem.settings import Protocol, Tolerances, validate
 
@@ -182,10 +183,7 @@ def cmd_draw(args):
         if drawing_mode:
             if args.mode is not None and args.lowest:
                 raise ValueError("give --mode K or --lowest, not both")
-            if not (pk.converged or args.allow_unconverged):
-                raise ValueError(f"{str(src)!r} did not converge; --allow-unconverged draws its modes anyway")
-            fig = draw_mode(pk, args.mode, args.lowest, args.variant, args.friction,
-                            args.mobilized)
+            fig = draw_mode(pk, args.mode, args.lowest, options=analysis_options(args))
         else:
             fig = draw_packing(pk, args.color, not args.no_forces)
     save_picture(fig, out)

@@ -16,9 +16,9 @@ from .studies import (
 )
 
 
-def add_analysis_options(parser, modes=True):
-    from ..analysis.dynamical import MOBILIZED, VARIANTS
-    from ..analysis.modes import AUTO_DENSE_MAX_DOF, DEFAULT_K, DENSE_MAX_DOF, METHODS
+def add_matrix_flags(parser, unconverged="analyse packings that did not converge"):
+    """The flags of an :class:`~fricjam.analysis.options.AnalysisOptions` (``analysis_options``)."""
+    from ..analysis.options import MOBILIZED, VARIANTS
     from ..core.network import FRICTION_MODES
 
     parser.add_argument("--variant", choices=VARIANTS, default="leiden",
@@ -30,6 +30,14 @@ def add_analysis_options(parser, modes=True):
     parser.add_argument("--mobilized", choices=MOBILIZED, default="stick",
                         help="fully mobilized contacts keep their springs (stick, default) or "
                         "lose them (slip)")
+    parser.add_argument("--allow-unconverged", "--force", action="store_true",
+                        help=f"{unconverged} (--force: the old name)")
+
+
+def add_analysis_options(parser, modes=True):
+    from ..analysis.modes import AUTO_DENSE_MAX_DOF, DEFAULT_K, DENSE_MAX_DOF, METHODS
+
+    add_matrix_flags(parser)
     if modes:
         parser.add_argument("--method", choices=METHODS, default="auto",
                             help=f"dense (all modes), slice (every mode below --omega-max), kpm "
@@ -49,14 +57,12 @@ def add_analysis_options(parser, modes=True):
                             f"modes (dense) up to {DENSE_MAX_DOF} dof, else the lowest {DEFAULT_K}")
         parser.add_argument("--vectors", action="store_true",
                             help="also compute eigenvectors: participation ratio and rotational weight")
-    parser.add_argument("--allow-unconverged", "--force", action="store_true",
-                        help="analyse packings that did not converge (--force: the old name)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     parser.add_argument("--json", action="store_true", help="print JSON on stdout")
 
 
 def build_parser():
-    from ..analysis.dynamical import VARIANTS
+    from ..analysis.options import VARIANTS
     from ..analysis.strain import EXPERIMENT_MOBILIZED
     from ..core.contact import LEVER_ARMS, TANGENTIAL
     from ..core.grains import DISTRIBUTIONS, INERTIA_FACTOR
@@ -247,16 +253,7 @@ def build_parser():
     dr.add_argument("--mode", type=int, default=None, metavar="K",
                     help="draw eigenmode K (ascending frequency from 0, zero modes included)")
     dr.add_argument("--lowest", action="store_true", help="draw the lowest non-zero mode")
-    from ..analysis.dynamical import MOBILIZED, VARIANTS
-    from ..core.network import FRICTION_MODES
-
-    dr.add_argument("--variant", choices=VARIANTS, default="leiden", help="matrix terms (modes)")
-    dr.add_argument("--friction", choices=FRICTION_MODES, default="packing",
-                    help="tangential springs (modes; as in `fricjam modes`)")
-    dr.add_argument("--mobilized", choices=MOBILIZED, default="stick",
-                    help="fully mobilized contacts in the matrix (modes)")
-    dr.add_argument("--allow-unconverged", "--force", action="store_true",
-                    help="draw modes of an unconverged packing (--force: the old name)")
+    add_matrix_flags(dr, unconverged="draw modes of an unconverged packing")
     dr.set_defaults(func=cmd_draw)
 
     ex = sub.add_parser("export", help="write a packing as GSD, extended XYZ or LAMMPS files",

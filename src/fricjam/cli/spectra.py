@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from .common import Progress, load_inputs, num
+from .common import Progress, analysis_options, load_inputs, num
 
 
 def compute_modes(inputs, args):
@@ -23,8 +23,8 @@ def compute_modes(inputs, args):
         t0 = time.perf_counter()
         scale = pk.pressure ** (1 / 6)  # the options are in omega / p^(1/6)
         m = vibrational_modes(
-            pk, args.variant, args.friction, args.mobilized, k=args.k, vectors=args.vectors,
-            method=args.method, allow_unconverged=args.allow_unconverged, source=str(f),
+            pk, options=analysis_options(args), k=args.k, vectors=args.vectors,
+            method=args.method, source=str(f),
             omega_max=None if args.omega_max is None else args.omega_max * scale,
             n_moments=args.moments, n_vectors=args.kpm_vectors,
             resolution=None if args.resolution is None else args.resolution * scale)
@@ -112,8 +112,7 @@ def cmd_moduli(args):
     for k, (f, pk, _) in enumerate(inputs, 1):
         t0 = time.perf_counter()
         try:
-            row = elastic_moduli(pk, args.variant, args.friction, args.mobilized,
-                                 allow_unconverged=args.allow_unconverged).summary()
+            row = elastic_moduli(pk, options=analysis_options(args)).summary()
         except FloppyNetworkError as e:
             row = {"mu": pk.mu, "pressure": pk.pressure, "error": str(e)}
         row["file"], row["wall"] = str(f), time.perf_counter() - t0

@@ -16,6 +16,9 @@ import numpy as np
 from .forces import (
     N_RECORD,
     NO_STRAIN,
+    GrainLoads,
+    Increments,
+    PairList,
     R_DELTA,
     R_FN,
     R_FT,
@@ -134,11 +137,11 @@ def evaluate_contacts(positions, radii, cell, law, pairs, history, shape="sphere
     hist = np.array(history, dtype=np.float64).reshape(k, 3)
     n = len(radii)
     rec = np.zeros((k, N_RECORD))
-    contact_forces(positions, np.zeros((n, 2)), np.zeros(n), NO_STRAIN, radii, cell,
-                   np.linalg.inv(cell), np.ascontiguousarray(pairs[:, 0]),
-                   np.ascontiguousarray(pairs[:, 1]), k, hist, law.params(),
-                   1.0 / INERTIA_FACTOR[shape], np.zeros((n, 2)), np.zeros(n), np.zeros(n),
-                   True, rec)
+    pair_list = PairList(np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1]), hist)
+    at_rest = Increments(np.zeros((n, 2)), np.zeros(n), NO_STRAIN)
+    loads = GrainLoads(np.zeros((n, 2)), np.zeros(n), np.zeros(n))
+    contact_forces(positions, radii, cell, np.linalg.inv(cell), pair_list, k, at_rest, law.params(),
+                   1.0 / INERTIA_FACTOR[shape], loads, rec)
     sel = rec[:, R_DELTA] > 0
     return Contacts(
         pairs=pairs[sel], overlap=rec[sel, R_DELTA], normal=rec[sel][:, [R_NX, R_NY]],

@@ -11,9 +11,14 @@ increments of the last step.  Two loops use them:
   :func:`incidence`, *in pair order*.  Every grain therefore adds the same numbers in the same
   order as the serial scatter, and the virial is summed serially over pairs: the two loops give
   bit-identical forces, torques, stiffnesses and virials, for any number of threads.
+
+The loops take their arrays in named bundles: the pair list with its history
+(:class:`PairList`), the motion since the last evaluation (:class:`Increments`), the per-grain
+outputs (:class:`GrainLoads`) and the threaded loop's incidence list (:class:`Gather`).
 """
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import prange
@@ -22,24 +27,64 @@ from .._jit import njit, njit_parallel
 from .box import min_image
 from .contact import H_A, H_FT, H_XI, hertz, hertz_energy, lever_arms, tangential_update
 
-# columns of the per-pair record written when ``record`` is True
+# columns of the per-pair record written into a non-empty ``table``
 (R_DELTA, R_FN, R_FT, R_KN, R_KT, R_NX, R_NY, R_R, R_LI, R_LJ, R_LAM_I, R_LAM_J,
  R_SLIDE) = range(13)
 N_RECORD = 13
 # columns of the per-pair contributions of the threaded loop (R_KS < 0 marks an open pair)
 B_FX, B_FY, B_TI, B_TJ, B_KS, B_VIR = range(6)
 N_BUFFER = 6
-#: the ``affine`` argument of :func:`contact_forces` when the cell does not deform (read-only by
+#: the ``affine`` increment of :class:`Increments` when the cell does not deform (read-only by
 #: convention: a read-only flag would make numba compile a second specialization)
 NO_STRAIN = np.zeros((2, 2))
 
 
+# -- the bundles the kernels take (numba compiles a NamedTuple of arrays like the arrays) --------
+class PairList(NamedTuple):
+    """A half pair list (i < j, sorted by (i, j)) and the contact history of its rows.
+
+    The first ``n_pairs`` rows are in use; the arrays have room for more.
+    """
+
+    i: np.ndarray  # int64, (capacity,)
+    j: np.ndarray  # int64, (capacity,)
+    hist: np.ndarray  # float64, (capacity, N_HISTORY): tangential history (fricjam.core.contact)
+
+
+class Increments(NamedTuple):
+    """How the grains and the cell moved since the contacts were last evaluated: the source of
+    tangential slip."""
+
+    du: np.ndarray  # (N, 2) displacements [length]
+    dtheta: np.ndarray  # (N,) rotations, counter-clockwise [rad]
+    # (2, 2) affine part of the relative displacements, a map from the current branch vector r of
+    # a pair to its increment: I - (I + eps)^-1 after a homogeneous strain eps of cell and
+    # positions (images follow, so a pair across the boundary gets eps r_old too), else NO_STRAIN
+    affine: np.ndarray
+
+
+class GrainLoads(NamedTuple):
+    """Per-grain sums of the force loop (overwritten by every evaluation)."""
+
+    force: np.ndarray  # (N, 2) net contact force [force]
+    torque: np.ndarray  # (N,) net contact torque [force * length]
+    stiff: np.ndarray  # (N,) sum over contacts of k_n + k_t / c_I [force / length]
+
+
+class Gather(NamedTuple):
+    """The incidence list of the threaded loop (:func:`incidence`) and its scratch."""
+
+    offsets: np.ndarray  # int64, (N + 1,): grain g's pairs are entries[offsets[g]:offsets[g + 1]]
+    entries: np.ndarray  # int64, (>= 2 capacity,): pair indices, ascending within each grain
+    buf: np.ndarray  # (capacity, N_BUFFER): per-pair contributions
+
+
 @njit
-def separation(p, pos, radii, h, hinv, pi, pj):
+def separation(p, pos, radii, h, hinv, pairs):
     """Minimum-image branch vector (dx, dy) from i to j of listed pair ``p``, its square length
     and the sum of the radii."""
-    i = pi[p]
-    j = pj[p]
+    i = pairs.i[p]
+    j = pairs.j[p]
     dx, dy = min_image(pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], h, hinv)
     return dx, dy, dx * dx + dy * dy, radii[i] + radii[j]
 
@@ -53,26 +98,26 @@ def open_pair(p, hist):
 
 
 @njit
-def normal_contact(p, dx, dy, r2, rsum, radii, pi, pj, law):
+def normal_contact(p, dx, dy, r2, rsum, radii, pairs, law):
     """Normal part of listed pair ``p`` whose grains overlap (``r2 < rsum^2``, from
     :func:`separation`): ``(delta, f_n, k_n, nx, ny, r, rstar)``, the overlap, Hertz force and
     stiffness, unit normal i -> j, centre distance and effective radius."""
     r = math.sqrt(r2)
     delta = rsum - r
-    rstar = radii[pi[p]] * radii[pj[p]] / rsum
+    rstar = radii[pairs.i[p]] * radii[pairs.j[p]] / rsum
     f_n, k_n = hertz(delta, rstar, law)
     return delta, f_n, k_n, dx / r, dy / r, r, rstar
 
 
 @njit
-def frictionless_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi, pj, hist, law):
+def frictionless_contact(p, dx, dy, r2, rsum, radii, pairs, moved, law):
     """:func:`frictional_contact` for a law without tangential force (no history is kept)."""
-    delta, f_n, k_n, nx, ny, r, rstar = normal_contact(p, dx, dy, r2, rsum, radii, pi, pj, law)
+    delta, f_n, k_n, nx, ny, r, rstar = normal_contact(p, dx, dy, r2, rsum, radii, pairs, law)
     return delta, f_n, 0.0, k_n, 0.0, nx, ny, r, 0.0, 0.0, 0.0, 0.0, False
 
 
 @njit
-def frictional_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi, pj, hist, law):
+def frictional_contact(p, dx, dy, r2, rsum, radii, pairs, moved, law):
     """Evaluate listed pair ``p`` whose grains overlap, advancing its history row in place.
 
     ``dx, dy, r2, rsum`` come from :func:`separation`; the other arguments are those of
@@ -87,68 +132,54 @@ def frictional_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi, pj, h
         i -> j, centre distance, lever arms and their rates d l / d r, and whether the Coulomb
         cap was hit.
     """
-    delta, f_n, k_n, nx, ny, r, rstar = normal_contact(p, dx, dy, r2, rsum, radii, pi, pj, law)
-    i = pi[p]
-    j = pj[p]
+    delta, f_n, k_n, nx, ny, r, rstar = normal_contact(p, dx, dy, r2, rsum, radii, pairs, law)
+    i = pairs.i[p]
+    j = pairs.j[p]
+    du, dtheta, affine = moved
     k_t = law.kt_ratio * k_n
     l_i, l_j, lam_i, lam_j = lever_arms(radii[i], radii[j], r, delta, law)
     # t = (-ny, nx); slip of the contact point of j relative to i
     rel_x = du[j, 0] - du[i, 0] + affine[0, 0] * dx + affine[0, 1] * dy
     rel_y = du[j, 1] - du[i, 1] + affine[1, 0] * dx + affine[1, 1] * dy
     dxi = -ny * rel_x + nx * rel_y - (l_i * dtheta[i] + l_j * dtheta[j])
-    f_t, sliding = tangential_update(hist[p], math.sqrt(rstar * delta), k_t, dxi, f_n, law)
+    f_t, sliding = tangential_update(pairs.hist[p], math.sqrt(rstar * delta), k_t, dxi, f_n, law)
     return delta, f_n, f_t, k_n, k_t, nx, ny, r, l_i, l_j, lam_i, lam_j, sliding
 
 
 @njit
-def pair_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi, pj, hist, law):
+def pair_contact(p, dx, dy, r2, rsum, radii, pairs, moved, law):
     """One overlapping pair by the law's kind (:func:`frictional_contact` or
     :func:`frictionless_contact`), the same tuple from both; the serial and threaded loops share it."""
     if law.frictional:
-        return frictional_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi, pj, hist, law)
-    return frictionless_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi, pj, hist, law)
+        return frictional_contact(p, dx, dy, r2, rsum, radii, pairs, moved, law)
+    return frictionless_contact(p, dx, dy, r2, rsum, radii, pairs, moved, law)
 
 
 @njit
-def contact_forces(pos, du, dtheta, affine, radii, h, hinv, pi, pj, n_pairs, hist, law, inv_ci,
-                   force, torque, stiff, record, out):
+def contact_forces(pos, radii, h, hinv, pairs, n_pairs, moved, law, inv_ci, loads, table):
     """Evaluate all contacts of a half pair list, in place (serial).
 
     Parameters
     ----------
     pos : ndarray, shape (N, 2)
         Positions after the step [length].
-    du : ndarray, shape (N, 2)
-        Displacements of the last step, the source of the tangential slip [length].
-    dtheta : ndarray, shape (N,)
-        Rotations of the last step, counter-clockwise [rad].
-    affine : ndarray, shape (2, 2)
-        Affine part of the relative displacements, as a map from the current branch vector r of
-        a pair to its increment: ``I - (I + eps)^-1`` after a homogeneous strain ``eps`` of cell
-        and positions (images follow, so a pair across the boundary gets ``eps r_old`` too), zero
-        otherwise (:data:`NO_STRAIN`).
     radii : ndarray, shape (N,)
         Current radii [length].
     h, hinv : ndarray, shape (2, 2)
         Cell matrix and inverse.
-    pi, pj : ndarray of int64
-        Pair list (first ``n_pairs`` entries used).
-    hist : ndarray, shape (capacity, 3)
-        Contact history (see :mod:`fricjam.core.contact`), advanced in place; rows of open pairs are
-        reset to zero.
+    pairs : PairList
+        The pair list, first ``n_pairs`` rows used; its contact history is advanced in place, and
+        the rows of open pairs are reset to zero.
+    n_pairs : int
+    moved : Increments
+        The motion since the last evaluation, the source of the tangential slip.
     law : LawParams
     inv_ci : float
         1 / c_I, with I = c_I m R^2; enters the stiffness rate used for the time step.
-    force : ndarray, shape (N, 2)
-        Output net contact force per grain [force] (overwritten).
-    torque : ndarray, shape (N,)
-        Output net contact torque per grain [force * length] (overwritten).
-    stiff : ndarray, shape (N,)
-        Output sum over the grain's contacts of k_n + k_t / c_I [force / length] (overwritten).
-    record : bool
-        If True, write per-pair data into ``out`` (columns ``R_*`` of this module).
-    out : ndarray, shape (capacity, 13)
-        Per-pair record; untouched when ``record`` is False.
+    loads : GrainLoads
+        Output per-grain force, torque and stiffness sums (overwritten).
+    table : ndarray, shape (capacity, N_RECORD) or (0, N_RECORD)
+        Per-pair record (columns ``R_*`` of this module), written when it has rows.
 
     Returns
     -------
@@ -157,37 +188,39 @@ def contact_forces(pos, du, dtheta, affine, radii, h, hinv, pi, pj, n_pairs, his
     n_contacts : int
         Number of overlapping pairs.
     """
+    force, torque, stiff = loads
     force[:] = 0.0
     torque[:] = 0.0
     stiff[:] = 0.0
+    record = table.shape[0] > 0
     virial = 0.0
     n_contacts = 0
     for p in range(n_pairs):
-        dx, dy, r2, rsum = separation(p, pos, radii, h, hinv, pi, pj)
+        dx, dy, r2, rsum = separation(p, pos, radii, h, hinv, pairs)
         if r2 >= rsum * rsum:
-            open_pair(p, hist)
+            open_pair(p, pairs.hist)
             if record:
-                out[p, :] = 0.0
+                table[p, :] = 0.0
             continue
         (delta, f_n, f_t, k_n, k_t, nx, ny, r, l_i, l_j, lam_i, lam_j,
-         sliding) = pair_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi, pj, hist, law)
+         sliding) = pair_contact(p, dx, dy, r2, rsum, radii, pairs, moved, law)
         if record:
-            out[p, R_DELTA] = delta
-            out[p, R_FN] = f_n
-            out[p, R_FT] = f_t
-            out[p, R_KN] = k_n
-            out[p, R_KT] = k_t
-            out[p, R_NX] = nx
-            out[p, R_NY] = ny
-            out[p, R_R] = r
-            out[p, R_LI] = l_i
-            out[p, R_LJ] = l_j
-            out[p, R_LAM_I] = lam_i
-            out[p, R_LAM_J] = lam_j
-            out[p, R_SLIDE] = 1.0 if sliding else 0.0
+            table[p, R_DELTA] = delta
+            table[p, R_FN] = f_n
+            table[p, R_FT] = f_t
+            table[p, R_KN] = k_n
+            table[p, R_KT] = k_t
+            table[p, R_NX] = nx
+            table[p, R_NY] = ny
+            table[p, R_R] = r
+            table[p, R_LI] = l_i
+            table[p, R_LJ] = l_j
+            table[p, R_LAM_I] = lam_i
+            table[p, R_LAM_J] = lam_j
+            table[p, R_SLIDE] = 1.0 if sliding else 0.0
         n_contacts += 1
-        i = pi[p]
-        j = pj[p]
+        i = pairs.i[p]
+        j = pairs.j[p]
         fx = f_n * nx - f_t * ny
         fy = f_n * ny + f_t * nx
         force[j, 0] += fx
@@ -204,20 +237,22 @@ def contact_forces(pos, du, dtheta, affine, radii, h, hinv, pi, pj, n_pairs, his
 
 
 @njit
-def incidence(n, pi, pj, n_pairs, offsets, entries):
+def incidence(n, pairs, n_pairs, gather):
     """The pairs of every grain, in pair order (CSR), for the threaded gather.
 
     Parameters
     ----------
     n : int
         Number of grains.
-    pi, pj : ndarray of int64
-        Pair list (first ``n_pairs`` entries used).
-    offsets : ndarray of int64, shape (N + 1,)
-        Output: grain g's pairs are ``entries[offsets[g]:offsets[g + 1]]``.
-    entries : ndarray of int64, shape (>= 2 n_pairs,)
-        Output pair indices, ascending within each grain.
+    pairs : PairList
+        Pair list (first ``n_pairs`` rows used).
+    n_pairs : int
+    gather : Gather
+        Output ``offsets`` and ``entries``: grain g's pairs are
+        ``entries[offsets[g]:offsets[g + 1]]``, ascending.
     """
+    pi, pj = pairs.i, pairs.j
+    offsets, entries = gather.offsets, gather.entries
     offsets[:] = 0
     for p in range(n_pairs):
         offsets[pi[p] + 1] += 1
@@ -232,23 +267,32 @@ def incidence(n, pi, pj, n_pairs, offsets, entries):
         fill[pj[p]] += 1
 
 
-@njit_parallel
-def contact_forces_threaded(pos, du, dtheta, affine, radii, h, hinv, pi, pj, n_pairs, hist, law,
-                            inv_ci, force, torque, stiff, offsets, entries, buf):
+@njit
+def contact_forces_threaded(pos, radii, h, hinv, pairs, n_pairs, moved, law, inv_ci, loads, gather):
     """:func:`contact_forces` (without the record) on all threads, with bit-identical results.
 
-    ``offsets, entries`` are the incidence list of the current pairs (:func:`incidence`) and
-    ``buf`` (capacity, 6) is scratch for the per-pair contributions.  Returns ``(virial,
-    n_contacts)``.
+    ``gather`` holds the incidence list of the current pairs (:func:`incidence`) and the scratch
+    of the per-pair contributions.  Returns ``(virial, n_contacts)``.
     """
+    # the parallel loops take their output arrays one by one: numba 0.68's parallel code loses
+    # writes to arrays unpacked from a tuple argument (here: every stiffness sum)
+    return _threaded_loops(pos, radii, h, hinv, pairs.i, pairs.j, pairs.hist, n_pairs, moved, law,
+                           inv_ci, loads.force, loads.torque, loads.stiff, gather.offsets,
+                           gather.entries, gather.buf)
+
+
+@njit_parallel
+def _threaded_loops(pos, radii, h, hinv, pi, pj, hist, n_pairs, moved, law, inv_ci, force, torque,
+                    stiff, offsets, entries, buf):
+    pairs = PairList(pi, pj, hist)
     for p in prange(n_pairs):
-        dx, dy, r2, rsum = separation(p, pos, radii, h, hinv, pi, pj)
+        dx, dy, r2, rsum = separation(p, pos, radii, h, hinv, pairs)
         if r2 >= rsum * rsum:
-            open_pair(p, hist)
+            open_pair(p, pairs.hist)
             buf[p, B_KS] = -1.0
             continue
         (delta, f_n, f_t, k_n, k_t, nx, ny, r, l_i, l_j, lam_i, lam_j,
-         sliding) = pair_contact(p, dx, dy, r2, rsum, du, dtheta, affine, radii, pi, pj, hist, law)
+         sliding) = pair_contact(p, dx, dy, r2, rsum, radii, pairs, moved, law)
         buf[p, B_FX] = f_n * nx - f_t * ny
         buf[p, B_FY] = f_n * ny + f_t * nx
         buf[p, B_TI] = l_i * f_t
@@ -288,7 +332,7 @@ def contact_forces_threaded(pos, du, dtheta, affine, radii, h, hinv, pi, pj, n_p
 
 
 @njit
-def elastic_energy(pos, radii, h, hinv, pi, pj, n_pairs, law):
+def elastic_energy(pos, radii, h, hinv, pairs, n_pairs, law):
     """Total Hertz energy sum (2/5) f_n delta over the listed pairs [force * length].
 
     The normal part only: the energy of a frictionless packing, used to check the virial pressure
@@ -296,11 +340,7 @@ def elastic_energy(pos, radii, h, hinv, pi, pj, n_pairs, law):
     """
     u = 0.0
     for p in range(n_pairs):
-        i = pi[p]
-        j = pj[p]
-        dx, dy = min_image(pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], h, hinv)
-        rsum = radii[i] + radii[j]
-        r2 = dx * dx + dy * dy
+        dx, dy, r2, rsum = separation(p, pos, radii, h, hinv, pairs)
         if r2 < rsum * rsum:
-            u += hertz_energy(rsum - math.sqrt(r2), radii[i] * radii[j] / rsum, law)
+            u += hertz_energy(rsum - math.sqrt(r2), radii[pairs.i[p]] * radii[pairs.j[p]] / rsum, law)
     return u

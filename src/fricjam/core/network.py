@@ -99,6 +99,14 @@ def check_friction(friction):
         raise ValueError(f"friction must be one of {list(FRICTION_MODES)}, got {friction!r}")
 
 
+def check_thresholds(f_tol, mobilized_tol):
+    """Raise a clear ValueError for a force or mobilization threshold out of range."""
+    if not (isinstance(f_tol, (int, float)) and np.isfinite(f_tol) and f_tol >= 0):
+        raise ValueError(f"f_tol must be a finite number >= 0, got {f_tol!r}")
+    if not (isinstance(mobilized_tol, (int, float)) and 0 <= mobilized_tol < 1):
+        raise ValueError(f"mobilized_tol must be in [0, 1), got {mobilized_tol!r}")
+
+
 @dataclass(frozen=True)
 class Network:
     """The contact network of a packing as one analysis sees it.
@@ -200,10 +208,7 @@ def contact_network(packing, friction="packing", *, f_tol=F_TOL, mobilized_tol=M
     Network
     """
     check_friction(friction)
-    if not (np.isfinite(f_tol) and f_tol >= 0):
-        raise ValueError(f"f_tol must be a finite number >= 0, got {f_tol!r}")
-    if not (0 <= mobilized_tol < 1):
-        raise ValueError(f"mobilized_tol must be in [0, 1), got {mobilized_tol!r}")
+    check_thresholds(f_tol, mobilized_tol)
     rotations = has_rotations(packing, friction)
     n = packing.n
     pairs = packing.contact_pairs

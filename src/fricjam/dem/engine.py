@@ -6,7 +6,6 @@ Radii are ``scale * radii0``: the radius-inflation protocol changes the scale on
 """
 
 import math
-import os
 
 import numba
 import numpy as np
@@ -18,6 +17,10 @@ from ..core.forces import (
     N_BUFFER,
     N_RECORD,
     NO_STRAIN,
+    Gather,
+    GrainLoads,
+    Increments,
+    PairList,
     contact_forces,
     elastic_energy,
     incidence,
@@ -43,37 +46,12 @@ from .integrate import (
     S_STEPS,
     S_TIME,
     S_VIRIAL,
+    State,
     advance,
     advance_threaded,
 )
 from .neighbors import OVERFLOW, build_pairs, remap_history
-
-#: fewest grains for which the threaded kernels are used by default (see :func:`default_threads`)
-THREADED_MIN_N = 5000
-
-
-def default_threads(n):
-    """Threads the engine uses for ``n`` grains by default.
-
-    All of numba's threads (``NUMBA_NUM_THREADS``, by default one per core) from
-    :data:`THREADED_MIN_N` grains on, where the threaded kernels gain (benchmarks/README.md);
-    one below.  ``FRICJAM_THREADS`` overrides it for every engine.
-    """
-    env = os.environ.get("FRICJAM_THREADS")
-    if env:
-        return check_threads(int(env))
-    return numba.config.NUMBA_NUM_THREADS if n >= THREADED_MIN_N else 1
-
-
-def check_threads(threads):
-    """``threads`` as an int, if it is a thread count numba can run (ValueError otherwise)."""
-    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
-        raise ValueError(f"threads must be a positive integer, got {threads!r}")
-    if threads > numba.config.NUMBA_NUM_THREADS:
-        raise ValueError(f"threads={threads} exceeds numba's {numba.config.NUMBA_NUM_THREADS} "
-                         "threads (NUMBA_NUM_THREADS)")
-    return int(threads)
-
+from .threads import THREADED_MIN_N, check_threads, default_threads  # noqa: F401 (re-exported)
 
 class NonFiniteError(FloatingPointError):
     """A position, force or torque stopped being finite.
@@ -120,8 +98,8 @@ class Engine:
     pairs, history : ndarray, optional
         Contact pairs (P, 2) and their history rows (P, 3), e.g. from a stored packing.
     threads : int, optional
-        Threads of the time stepper (default :func:`default_threads`).  The results are
-        bit-identical for every thread count.
+        Threads of the time stepper (default :func:`fricjam.dem.threads.default_threads`).  The
+        results are bit-identical for every thread count.
     """
 
     def __init__(self, positions, radii, cell, law, *, scale=1.0, shape="sphere", density=1.0,
@@ -183,7 +161,7 @@ class Engine:
         self.spi = np.zeros(capacity, dtype=np.int64)
         self.spj = np.zeros(capacity, dtype=np.int64)
         self.shist = np.zeros((capacity, N_HISTORY))
-        self.record = np.zeros((1, N_RECORD))  # the stepper never records (contacts() does)
+        self.table = np.zeros((0, N_RECORD))  # the stepper never records (contacts() does)
         threaded = self.threads > 1
         self.offsets = np.zeros(len(self.r0) + 1 if threaded else 1, dtype=np.int64)
         self.entries = np.zeros(2 * capacity if threaded else 1, dtype=np.int64)
@@ -196,30 +174,47 @@ class Engine:
             if status != OVERFLOW:
                 break
             self._allocate(int(count * 1.25) + 64)
-        remap_history(self.pi, self.pj, self.hist, int(self.sc[S_NPAIRS]), self.spi, self.spj,
-                      self.shist, count)
+        remap_history(self.pairs, int(self.sc[S_NPAIRS]), PairList(self.spi, self.spj, self.shist),
+                      count)
         self.pi[:count], self.pj[:count], self.hist[:count] = self.spi[:count], self.spj[:count], self.shist[:count]
         self.sc[S_NPAIRS] = count
         self.xb[:] = self.pos
         self.sc[S_SCALE_BUILD] = self.sc[S_SCALE]
         self.sc[S_BUILDS] += 1
         if self.threads > 1:
-            incidence(self.n, self.pi, self.pj, count, self.offsets, self.entries)
+            incidence(self.n, self.pairs, count, self.gather)
 
     def _insert_history(self, pairs, history):
         k = int(self.sc[S_NPAIRS])
         order = np.lexsort((pairs[:, 1], pairs[:, 0]))
         p, h = pairs[order], history[order]
-        remap_history(p[:, 0].copy(), p[:, 1].copy(), h, len(p), self.pi[:k], self.pj[:k],
-                      self.hist[:k], k)
+        remap_history(PairList(p[:, 0].copy(), p[:, 1].copy(), h), len(p),
+                      PairList(self.pi[:k], self.pj[:k], self.hist[:k]), k)
+
+    @property
+    def pairs(self):
+        """The Verlet list and its contact history (:class:`fricjam.core.forces.PairList`; the
+        first ``sc[S_NPAIRS]`` rows in use)."""
+        return PairList(self.pi, self.pj, self.hist)
+
+    @property
+    def gather(self):
+        """The threaded force loop's incidence list (:class:`fricjam.core.forces.Gather`)."""
+        return Gather(self.offsets, self.entries, self.buf)
+
+    @property
+    def loads(self):
+        """Forces, torques and stiffness sums per grain (:class:`fricjam.core.forces.GrainLoads`)."""
+        return GrainLoads(self.force, self.torque, self.stiff)
 
     @property
     def state(self):
-        """The tuple of arrays the kernels take."""
-        return (self.pos, self.vel, self.theta, self.omega, self.force, self.torque, self.stiff,
-                self.du, self.dth, self.r0, self.radii, self.inv_m0, self.inv_i0, self.xb,
-                self.pi, self.pj, self.hist, self.spi, self.spj, self.shist, self.record,
-                self.offsets, self.entries, self.buf)
+        """The arrays the stepper takes (:class:`fricjam.dem.integrate.State`)."""
+        return State(pos=self.pos, vel=self.vel, theta=self.theta, omega=self.omega, r0=self.r0,
+                     radii=self.radii, inv_m0=self.inv_m0, inv_i0=self.inv_i0, xb=self.xb,
+                     loads=self.loads, moved=Increments(self.du, self.dth, NO_STRAIN),
+                     pairs=self.pairs, scratch=PairList(self.spi, self.spj, self.shist),
+                     gather=self.gather, table=self.table)
 
     # -- stepping -----------------------------------------------------------------------------
     def evaluate(self, du=None, dtheta=None, affine=NO_STRAIN):
@@ -232,10 +227,9 @@ class Engine:
         n = len(self.r0)
         self.du[:] = 0.0 if du is None else du
         self.dth[:] = 0.0 if dtheta is None else dtheta
-        virial, ncont = contact_forces(self.pos, self.du, self.dth, affine, self.radii, self.cell,
-                                       self.cell_inv, self.pi, self.pj, int(self.sc[S_NPAIRS]),
-                                       self.hist, self.law.params(), self.inv_ci, self.force,
-                                       self.torque, self.stiff, False, self.record)
+        virial, ncont = contact_forces(self.pos, self.radii, self.cell, self.cell_inv, self.pairs,
+                                       int(self.sc[S_NPAIRS]), Increments(self.du, self.dth, affine),
+                                       self.law.params(), self.inv_ci, self.loads, self.table)
         self.sc[S_VIRIAL] = virial
         self.sc[S_CONTACTS] = ncont
         self.sc[S_PRESSURE] = self.pressure_from_virial(virial)
@@ -395,7 +389,7 @@ class Engine:
         e.cell_inv = np.linalg.inv(e.cell)
         e.pi[:k], e.pj[:k], e.hist[:k] = snap["pi"], snap["pj"], snap["hist"]
         if e.threads > 1:
-            incidence(e.n, e.pi, e.pj, k, e.offsets, e.entries)
+            incidence(e.n, e.pairs, k, e.gather)
         return e
 
     def rescaled(self):
@@ -486,7 +480,7 @@ class Engine:
 
     def elastic_energy(self):
         """Hertz (normal) elastic energy of all contacts [force * length]."""
-        return elastic_energy(self.pos, self.radii, self.cell, self.cell_inv, self.pi, self.pj,
+        return elastic_energy(self.pos, self.radii, self.cell, self.cell_inv, self.pairs,
                               int(self.sc[S_NPAIRS]), self.law.params())
 
     def packing_fraction(self):

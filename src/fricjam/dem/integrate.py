@@ -64,7 +64,15 @@ from numba import prange
 
 from .._jit import njit, njit_parallel, variant
 from ..core.box import wrap_inplace
-from ..core.forces import NO_STRAIN, contact_forces, contact_forces_threaded, incidence
+from ..core.forces import (
+    Gather,
+    GrainLoads,
+    Increments,
+    PairList,
+    contact_forces,
+    contact_forces_threaded,
+    incidence,
+)
 from .neighbors import OK, OVERFLOW, build_pairs, remap_history
 
 # indices into the scalar state array
@@ -79,6 +87,26 @@ INFLATE_SWITCH, INFLATE_RAMP = 0, 1
 NONFINITE = 2
 #: grains per block of the blocked loops and sums
 BLOCK = 256
+
+
+class State(NamedTuple):
+    """The arrays :func:`advance` works on, in place (owned by :class:`fricjam.dem.engine.Engine`)."""
+
+    pos: np.ndarray  # (N, 2) positions [length]
+    vel: np.ndarray  # (N, 2) velocities
+    theta: np.ndarray  # (N,) rotation angles [rad]
+    omega: np.ndarray  # (N,) angular velocities
+    r0: np.ndarray  # (N,) reference radii; the radii are s r0
+    radii: np.ndarray  # (N,) current radii
+    inv_m0: np.ndarray  # (N,) 1 / mass at s = 1
+    inv_i0: np.ndarray  # (N,) 1 / moment of inertia at s = 1
+    xb: np.ndarray  # (N, 2) positions at the last list build
+    loads: GrainLoads  # forces, torques, stiffness sums of the current positions
+    moved: Increments  # the last step's displacements and rotations (affine: NO_STRAIN)
+    pairs: PairList  # the Verlet list and its contact history
+    scratch: PairList  # where a rebuild writes the new list before it is copied back
+    gather: Gather  # the threaded force loop's incidence list (length-1 arrays when serial)
+    table: np.ndarray  # (0, N_RECORD): the stepper records no contact table
 
 
 class Control(NamedTuple):
@@ -121,29 +149,27 @@ def _inverse_mass_scale(s, mass_exp):
 
 
 @njit
-def _rebuild(pos, radii, h, hinv, skin, pi, pj, hist, n_pairs, spi, spj, shist, xb, offsets,
-             entries):
+def _rebuild(st, h, hinv, skin, n_pairs):
     """Rebuild the pair list into the scratch arrays, carry history over, copy back."""
+    pos, pairs, new = st.pos, st.pairs, st.scratch
     wrap_inplace(pos, h, hinv)
-    count, status = build_pairs(pos, radii, h, hinv, skin, spi, spj)
+    count, status = build_pairs(pos, st.radii, h, hinv, skin, new.i, new.j)
     if status != OK:
         return count, OVERFLOW
-    remap_history(pi, pj, hist, n_pairs, spi, spj, shist, count)
-    pi[:count] = spi[:count]
-    pj[:count] = spj[:count]
-    hist[:count] = shist[:count]
-    xb[:] = pos
+    remap_history(pairs, n_pairs, new, count)
+    pairs.i[:count] = new.i[:count]
+    pairs.j[:count] = new.j[:count]
+    pairs.hist[:count] = new.hist[:count]
+    st.xb[:] = pos
     return count, OK
 
 
 @njit
-def _rebuild_threaded(pos, radii, h, hinv, skin, pi, pj, hist, n_pairs, spi, spj, shist, xb,
-                      offsets, entries):
+def _rebuild_threaded(st, h, hinv, skin, n_pairs):
     """:func:`_rebuild`, plus the incidence list of the threaded force loop."""
-    count, status = _rebuild(pos, radii, h, hinv, skin, pi, pj, hist, n_pairs, spi, spj, shist,
-                             xb, offsets, entries)
+    count, status = _rebuild(st, h, hinv, skin, n_pairs)
     if status == OK:
-        incidence(pos.shape[0], pi, pj, count, offsets, entries)
+        incidence(st.pos.shape[0], st.pairs, count, st.gather)
     return count, status
 
 
@@ -255,19 +281,15 @@ _kick_drift_threaded, _kick_threaded, _fire_sums_threaded, _fire_update_threaded
 @njit
 def _evaluate(st, law, inv_ci, h, hinv, n_pairs):
     """Forces of the current state (serial)."""
-    (pos, vel, theta, omega, force, torque, stiff, du, dth, r0, radii, inv_m0, inv_i0, xb,
-     pi, pj, hist, spi, spj, shist, record, offsets, entries, buf) = st
-    return contact_forces(pos, du, dth, NO_STRAIN, radii, h, hinv, pi, pj, n_pairs, hist, law,
-                          inv_ci, force, torque, stiff, False, record)
+    return contact_forces(st.pos, st.radii, h, hinv, st.pairs, n_pairs, st.moved, law, inv_ci,
+                          st.loads, st.table)
 
 
 @njit
 def _evaluate_threaded(st, law, inv_ci, h, hinv, n_pairs):
     """Forces of the current state (threaded, bit-identical to :func:`_evaluate`)."""
-    (pos, vel, theta, omega, force, torque, stiff, du, dth, r0, radii, inv_m0, inv_i0, xb,
-     pi, pj, hist, spi, spj, shist, record, offsets, entries, buf) = st
-    return contact_forces_threaded(pos, du, dth, NO_STRAIN, radii, h, hinv, pi, pj, n_pairs, hist,
-                                   law, inv_ci, force, torque, stiff, offsets, entries, buf)
+    return contact_forces_threaded(st.pos, st.radii, h, hinv, st.pairs, n_pairs, st.moved, law,
+                                   inv_ci, st.loads, st.gather)
 
 
 # -- one step and many: one source each, compiled with the serial or the threaded loops -------
@@ -277,8 +299,9 @@ def _finish_step_py(st, ctl, law, inv_ci, mass_exp, h, hinv, p_norm, sc, partial
 
     Returns False if a force or the virial is not finite.
     """
-    (pos, vel, theta, omega, force, torque, stiff, du, dth, r0, radii, inv_m0, inv_i0, xb,
-     pi, pj, hist, spi, spj, shist, record, offsets, entries, buf) = st
+    pos, vel, theta, omega, inv_m0, inv_i0 = st.pos, st.vel, st.theta, st.omega, st.inv_m0, st.inv_i0
+    force, torque, stiff = st.loads
+    du, dth, _ = st.moved
     nb = partial.shape[0]
     s = sc[S_SCALE]
     dt = sc[S_DT]
@@ -356,10 +379,8 @@ def _advance_py(st, ctl, law, inv_ci, mass_exp, h, hinv, p_norm, sc, n_steps):
 
     Parameters
     ----------
-    st : tuple of ndarray
-        The state arrays ``(pos, vel, theta, omega, force, torque, stiff, du, dth, r0, radii,
-        inv_m0, inv_i0, xb, pi, pj, hist, spi, spj, shist, record, offsets, entries, buf)`` (see
-        :class:`fricjam.dem.engine.Engine`).  Forces must be those of the current positions.
+    st : State
+        The arrays, advanced in place; ``st.loads`` must be those of the current positions.
     ctl : Control
     law : LawParams
     inv_ci : float
@@ -382,14 +403,14 @@ def _advance_py(st, ctl, law, inv_ci, mass_exp, h, hinv, p_norm, sc, n_steps):
         :data:`NONFINITE` if a position, force or torque stopped being finite in step
         ``sc[S_STEPS]`` (counted; the state is that of the failed step).
     """
-    (pos, vel, theta, omega, force, torque, stiff, du, dth, r0, radii, inv_m0, inv_i0, xb,
-     pi, pj, hist, spi, spj, shist, record, offsets, entries, buf) = st
+    pos, vel, theta, omega, r0, radii = st.pos, st.vel, st.theta, st.omega, st.r0, st.radii
+    force, torque, _ = st.loads
+    du, dth, _ = st.moved
     nb = (pos.shape[0] + BLOCK - 1) // BLOCK
     partial = np.zeros((nb, 5))
     r0max = r0.max()
     if sc[S_PENDING] > 0.0 and n_steps > 0:  # a rebuild that overflowed: redo it, larger
-        count, status = _rebuild(pos, radii, h, hinv, ctl.skin, pi, pj, hist, int(sc[S_NPAIRS]),
-                                 spi, spj, shist, xb, offsets, entries)
+        count, status = _rebuild(st, h, hinv, ctl.skin, int(sc[S_NPAIRS]))
         if status != OK:
             sc[S_NEEDED] = count
             return OVERFLOW
@@ -406,7 +427,7 @@ def _advance_py(st, ctl, law, inv_ci, mass_exp, h, hinv, p_norm, sc, n_steps):
         dt = sc[S_DT]
         s = sc[S_SCALE]
         inv_sm = _inverse_mass_scale(s, mass_exp)
-        _kick_drift(pos, vel, theta, omega, force, torque, du, dth, xb, inv_m0, inv_i0, dt,
+        _kick_drift(pos, vel, theta, omega, force, torque, du, dth, st.xb, st.inv_m0, st.inv_i0, dt,
                     1.0 - ctl.gamma * 0.5 * dt, 1.0 - ctl.gamma_r * 0.5 * dt, inv_sm,
                     inv_sm / (s * s), law.frictional, partial)
         dmax2 = 0.0
@@ -437,8 +458,7 @@ def _advance_py(st, ctl, law, inv_ci, mass_exp, h, hinv, p_norm, sc, n_steps):
         sc[S_TIME] += dt
         growth = 2.0 * max(s - sc[S_SCALE_BUILD], 0.0) * r0max
         if 2.0 * math.sqrt(dmax2) + growth > ctl.skin:
-            count, status = _rebuild(pos, radii, h, hinv, ctl.skin, pi, pj, hist,
-                                     int(sc[S_NPAIRS]), spi, spj, shist, xb, offsets, entries)
+            count, status = _rebuild(st, h, hinv, ctl.skin, int(sc[S_NPAIRS]))
             if status != OK:
                 sc[S_PENDING] = 1.0
                 sc[S_NEEDED] = count

@@ -120,11 +120,15 @@ def build_pairs(pos, radii, h, hinv, skin, pi, pj):
 
 
 @njit
-def remap_history(old_i, old_j, old_hist, n_old, new_i, new_j, new_hist, n_new):
+def remap_history(old, n_old, new, n_new):
     """Copy the history rows of pairs present in both sorted lists; zero the rest.
 
-    Both lists are sorted by (i, j); one merge pass, O(n_old + n_new).
+    ``old`` and ``new`` are :class:`~fricjam.core.forces.PairList` s sorted by (i, j), their
+    first ``n_old`` and ``n_new`` rows used; ``new.hist`` is written.  One merge pass,
+    O(n_old + n_new).
     """
+    old_i, old_j, old_hist = old
+    new_i, new_j, new_hist = new
     a = 0
     for b in range(n_new):
         while a < n_old and (old_i[a] < new_i[b] or (old_i[a] == new_i[b] and old_j[a] < new_j[b])):

@@ -12,7 +12,8 @@ from .._jit import njit
 from ..core import box as _box
 from ..core.grains import diameters
 from . import checkpoint as _checkpoint
-from .engine import Engine, check_threads
+from .engine import Engine
+from .threads import check_threads
 from .protocol import Preparation
 from .protocol1 import Fricjam1
 from .settings import PROTOCOL_VERSION, Protocol, Tolerances, validate
@@ -57,7 +58,7 @@ def prepare(n, mu=None, pressure=None, seed=0, *, law=None, protocol=None, toler
     checkpoint_every : float
         Seconds of wall time between checkpoints.
     threads : int, optional
-        Threads of the time stepper (default: :func:`fricjam.dem.engine.default_threads`); the
+        Threads of the time stepper (default: :func:`fricjam.dem.threads.default_threads`); the
         result does not depend on it.
     trajectory : str or path-like, or a sequence of them, optional
         GSD file(s), one per target pressure in the order given, that receive a frame of the

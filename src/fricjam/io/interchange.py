@@ -167,7 +167,7 @@ def packing_from_geometry(positions, radii, cell, law=None, f_n=None, f_t=None, 
     from ..core.contact import H_A, H_FT, N_HISTORY, ContactLaw, contact_radius
     from ..core.packing import Convergence, Packing
     from ..dem.engine import Engine
-    from ..dem.protocol import residuals
+    from ..dem.criteria import residuals
     from ..dem.settings import Tolerances
 
     law = law or ContactLaw(mu=0.0)

@@ -192,7 +192,7 @@ def validate_study(raw):
     if bad:
         raise ValueError(f"unknown [analysis] key(s) {sorted(bad)}; allowed: {sorted(_ANALYSIS)}")
     analysis.update(sec)
-    from ..analysis.dynamical import check_options
+    from ..analysis.options import check_options
 
     check_options(analysis["variant"], "packing", analysis["mobilized"])
     from ..analysis.modes import METHODS
@@ -357,6 +357,7 @@ def _shared_packing(task, root):
 def _run_task(task, root, out):
     from ..analysis.collapse import collapse_modes
     from ..analysis.elasticity import FloppyNetworkError, elastic_moduli
+    from ..analysis.options import AnalysisOptions
     from ..io.hdf5 import save_modes
 
     t0 = time.perf_counter()
@@ -375,8 +376,10 @@ def _run_task(task, root, out):
         row["status"] = "not converged"
     else:
         a = task.study.analysis
-        modes = collapse_modes(pk, a["variant"], friction_mode(task.mu), a["mobilized"],
-                               method=a.get("method", "auto"), source=str(pk_path.relative_to(root)))
+        options = AnalysisOptions(variant=a["variant"], friction=friction_mode(task.mu),
+                                  mobilized=a["mobilized"])
+        modes = collapse_modes(pk, options=options, method=a.get("method", "auto"),
+                               source=str(pk_path.relative_to(root)))
         save_modes([modes], out / "modes.h5")
         net = modes.meta["network"]
         row.update({"z": net["z"], "z_all": net["z_all"], "rattler_fraction": net["rattler_fraction"],
@@ -386,7 +389,7 @@ def _run_task(task, root, out):
                     "zero_modes": None if modes.method == "kpm" else modes.n_zero,
                     "negative_modes": None if modes.method == "kpm" else modes.n_negative})
         try:
-            m = elastic_moduli(pk, a["variant"], friction_mode(task.mu), a["mobilized"])
+            m = elastic_moduli(pk, options=options)
             row.update({"K": m.bulk, "G": m.shear, "G1": m.shear_1, "G2": m.shear_2,
                         "K_affine": m.affine_bulk, "G_affine": m.affine_shear,
                         "K_energy": m.energy_bulk, "G_energy": m.energy_shear})

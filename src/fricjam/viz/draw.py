@@ -327,29 +327,30 @@ def mode_index(modes, k=None, lowest=False):
     return int(k)
 
 
-def mode_modes(packing, k=None, lowest=False, variant="leiden", friction="packing",
-               mobilized="stick", dense_max=6000, **network):
+def mode_modes(packing, k=None, lowest=False, options=None, dense_max=6000):
     """Eigenvectors of ``packing`` enough to draw mode ``k`` (or the lowest non-zero one): dense
-    up to ``dense_max`` degrees of freedom, else the lowest modes by shift-invert Lanczos."""
+    up to ``dense_max`` degrees of freedom, else the lowest modes by shift-invert Lanczos, for
+    the matrix of ``options`` (an :class:`~fricjam.analysis.options.AnalysisOptions`)."""
     from ..analysis.dynamical import N_TRANSLATIONS
     from ..analysis.modes import vibrational_modes
+    from ..analysis.options import AnalysisOptions
     from ..core.network import contact_network
 
     if k is not None and not (isinstance(k, (int, np.integer)) and k >= 0):
         raise ValueError(f"mode index k must be a non-negative integer, got {k!r}")
-    net = contact_network(packing, friction, **network)
+    options = AnalysisOptions.of(options)
+    net = contact_network(packing, **options.network())
     n_dof = (3 if net.rotations else 2) * int(np.count_nonzero(~net.rattler))
     if k is not None and k >= n_dof:
         raise ValueError(f"mode index k must be an integer in [0, {n_dof - 1}] (the matrix has "
                          f"{n_dof} modes, zero modes included), got {k!r}")
     want = (N_TRANSLATIONS + 8) if k is None else k + 1
     lowest_k = None if n_dof <= dense_max or want >= n_dof - 1 else max(want, N_TRANSLATIONS + 1)
-    return vibrational_modes(packing, variant, friction, mobilized, k=lowest_k, vectors=True,
-                             **network)
+    return vibrational_modes(packing, k=lowest_k, vectors=True, options=options)
 
 
-def draw_mode(packing, k=None, lowest=False, variant="leiden", friction="packing",
-              mobilized="stick", modes=None, ax=None, size=7.0, **network):
+def draw_mode(packing, k=None, lowest=False, *matrix, modes=None, ax=None, size=7.0,
+              options=None, **keywords):
     """Picture of one eigenmode: arrows for its translations, grain colours for its rotations.
 
     Parameters
@@ -359,10 +360,12 @@ def draw_mode(packing, k=None, lowest=False, variant="leiden", friction="packing
         The mode, counted from 0 in ascending frequency with the zero modes included.
     lowest : bool
         Draw the first mode that is not a zero mode.
-    variant, friction, mobilized, **network
-        The dynamical matrix, as in :func:`fricjam.vibrational_modes`.
+    *matrix, options, **keywords
+        The dynamical matrix and its network, as in :func:`fricjam.vibrational_modes`.
     modes : fricjam.analysis.modes.Modes, optional
         Modes with vectors computed already (with the same options).
+    ax : matplotlib Axes, optional
+        Draw into these axes (else a new square figure of ``size`` inches).
 
     Returns
     -------
@@ -374,22 +377,24 @@ def draw_mode(packing, k=None, lowest=False, variant="leiden", friction="packing
     """
     import matplotlib as mpl
 
+    from ..analysis.options import AnalysisOptions
     from ..core.network import contact_network
 
+    options = AnalysisOptions.of(options, *matrix, **keywords)
     if modes is None:
-        modes = mode_modes(packing, k, lowest, variant, friction, mobilized, **network)
+        modes = mode_modes(packing, k, lowest, options)
     if modes.vectors is None:
         raise ValueError("modes has no eigenvectors (compute them with vectors=True)")
     col = mode_index(modes, k, lowest)
     v = modes.vectors[:, col]
     imag_weight = float(np.linalg.norm(v.imag) / np.linalg.norm(v)) if np.iscomplexobj(v) else 0.0
     v = np.real(v)
-    net = contact_network(packing, friction, **network)
+    net = contact_network(packing, **options.network())
     grains = np.flatnonzero(~net.rattler)
     grains = grains[np.argsort(net.index[grains])]
     per = len(v) // len(grains)
     u = v.reshape(len(grains), per)
-    scene = scene_of(packing, friction, **network)
+    scene = scene_of(packing, **options.network())
     rot = np.zeros(packing.n)
     if per == 3:
         rot[grains] = u[:, 2]
