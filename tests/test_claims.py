@@ -117,6 +117,26 @@ def test_excluded_states_are_listed_with_reasons():
     assert all("no omega*" in s["reason"] for s in res["left_out"])
 
 
+def test_the_collapse_reference_state_enters_the_omega_star_fit():
+    """The reference state of the collapse has a zero ratio error (fit_error) by construction;
+    it must be fitted with its whole error, not left out as a state without an error."""
+    rng = np.random.default_rng(5)
+    dz = np.geomspace(0.05, 0.4, 5)
+    ps = np.geomspace(1e-5, 1e-3, 5)
+    table = synthetic_table(rng, dz, lambda x: x, 3 + dz, ps)
+    omega = pd.DataFrame({"n": 1000, "mu": "1", "pressure_target": ps, "omega_star": 0.9 * dz,
+                          "fit_error": 0.03 * 0.9 * dz, "error": 0.05 * 0.9 * dz,
+                          "systematic_estimated": True, "reference": ps == ps.max()})
+    omega.loc[omega["reference"], "fit_error"] = 0.0
+    states = state_table(table, omega)
+    ref = next(s for s in states if s["pressure"] == ps.max())
+    assert ref["omega_star_err"] == pytest.approx(0.05 * 0.9 * dz[-1])
+    claim = next(c for c in CLAIMS if c.key == "omega_star_vs_delta_z")
+    res = evaluate(claim, states)
+    assert res["n"] == 5 and not res["left_out"]
+    assert res["exponent"] == pytest.approx(1.0, abs=3 * res["exponent_error"])
+
+
 def test_a_window_that_leaves_too_few_states_is_an_error():
     rng = np.random.default_rng(4)
     dz = np.geomspace(0.05, 0.4, 5)

@@ -180,6 +180,11 @@ def state_table(table, omega_table, seed=0):
                 w = w.iloc[0]
                 st["omega_star"] = float(w["omega_star"])
                 st["omega_star_err"] = float(w["fit_error"])
+                if "reference" in w and bool(w["reference"]):
+                    # the collapse's reference sets the scale: its ratio error, and so its
+                    # fit_error, is zero by construction; it enters the fits with its whole
+                    # error (bootstrap and systematic), the conservative weight
+                    st["omega_star_err"] = float(w["error"])
                 if "systematic_estimated" in w and not bool(w["systematic_estimated"]):
                     st["excluded"]["omega_star"] = "the systematic error of omega* could not be estimated"
             else:

@@ -369,6 +369,8 @@ def finite_size(res, ax):
     if not by_n:
         ax.text(0.5, 0.5, "one system size in this study", ha="center", transform=ax.transAxes)
         return
+    from matplotlib.ticker import NullFormatter
+
     sizes = sorted(int(n) for n in by_n)
     for k, key in enumerate(_MAIN_CLAIMS):
         e = [by_n[str(n)][key] for n in sizes]
@@ -379,8 +381,11 @@ def finite_size(res, ax):
                     fmt="o-", color=c, label=key)
         ax.axhline(e[0]["expected"], color=c, lw=0.6, ls=":")
     ax.set_xscale("log")
+    # the studied sizes as the ticks: a log axis labels its minor ticks too, which overlap
+    ax.set_xticks(sizes, [str(n) for n in sizes])
+    ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("$N$")
-    ax.set_ylabel("windowed exponent")
+    ax.set_ylabel("windowed exponent (dotted: claimed)")
     _legend(ax, fontsize=5)
 
 
