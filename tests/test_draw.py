@@ -127,6 +127,14 @@ def test_mode_arrows_are_the_eigenvector_translations(packing):
     # the non-symmetric matrix: real part drawn, imaginary weight stated
     full = draw_mode(packing, k=k + 3, variant="full")
     assert "mode" in full.axes[0].get_title()
+    # the options positionally (the form before AnalysisOptions) or as one value: the same matrix
+    from fricjam.analysis.options import AnalysisOptions
+    from fricjam.viz.draw import mode_modes
+
+    positional = mode_modes(packing, None, True, "full")
+    by_value = mode_modes(packing, None, True, options=AnalysisOptions(variant="full"))
+    assert positional.meta["variant"] == by_value.meta["variant"] == "full"
+    np.testing.assert_array_equal(positional.eigenvalues, by_value.eigenvalues)
     with pytest.raises(ValueError, match="mode index k must be an integer in"):
         draw_mode(packing, k=10 ** 6)
     with pytest.raises(ValueError, match="not both or neither"):

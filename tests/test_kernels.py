@@ -125,8 +125,15 @@ def test_threaded_force_loop_gives_the_serial_bits(frictional_packing, mu):
     import numba
 
     from fricjam.core.forces import (
-        NO_STRAIN, Gather, GrainLoads, Increments, PairList, contact_forces, contact_forces_threaded,
-        incidence)
+        NO_STRAIN,
+        Gather,
+        GrainLoads,
+        Increments,
+        PairList,
+        contact_forces,
+        contact_forces_threaded,
+        incidence,
+    )
 
     pk = frictional_packing if mu else frictional_packing.replace(law=fricjam.ContactLaw(mu=0.0))
     e = Engine.from_packing(pk, threads=1)

@@ -1,5 +1,6 @@
 """Contact network, dynamical matrix, modes and DOS (issue 3)."""
 
+import json
 import math
 
 import numpy as np
@@ -454,7 +455,9 @@ def test_analysis_options_value_is_the_keyword_form(frictional_packing, friction
     # the collapse analyses a frictionless packing at mu = 0+ unless told otherwise
     assert collapse_modes(frictionless_packing).meta["friction"] == "on"
     assert collapse_modes(frictionless_packing, options=AnalysisOptions()).meta["friction"] == "packing"
-    with pytest.raises(TypeError, match="unknown analysis option.*f_toll.*the options are variant"):
+    with pytest.warns(DeprecationWarning, match="allow_unconverged"):  # 0.1's name, here too
+        collapse_modes(frictionless_packing, force=True)
+    with pytest.raises(TypeError, match="unknown keyword argument.*f_toll.*the options are variant"):
         dynamical_matrix(pk, f_toll=0.0)
     with pytest.raises(TypeError, match="variant given both positionally and as a keyword"):
         dynamical_matrix(pk, "full", variant="leiden")
@@ -462,6 +465,12 @@ def test_analysis_options_value_is_the_keyword_form(frictional_packing, friction
         dynamical_matrix(pk, "full", "on", "stick", "extra")
     with pytest.raises(TypeError, match="options must be an AnalysisOptions"):
         dynamical_matrix(pk, options={"variant": "full"})
+    with pytest.raises(TypeError, match="passed as options="):
+        dynamical_matrix(pk, opts)
+    # numpy scalars are accepted and stored as plain, JSON-able numbers
+    numpy_made = AnalysisOptions(f_tol=np.float32(0.5), remove_rattlers=np.True_).as_dict()
+    assert json.loads(json.dumps(numpy_made)) == {**AnalysisOptions().as_dict(), "f_tol": 0.5,
+                                                   "remove_rattlers": True}
     for kwargs, needle in (({"mobilized_tol": 1.0}, "mobilized_tol must be in"),
                            ({"f_tol": math.inf}, "f_tol must be a finite"),
                            ({"remove_rattlers": "yes"}, "remove_rattlers must be True or False")):

@@ -177,14 +177,9 @@ def state_table(table, omega_table, seed=0):
                 sel &= omega_table["n"] == n
             w = omega_table[sel]
             if len(w):
+                st["omega_star_err"] = float(omega_fit_errors(w)[0])
                 w = w.iloc[0]
                 st["omega_star"] = float(w["omega_star"])
-                st["omega_star_err"] = float(w["fit_error"])
-                if "reference" in w and bool(w["reference"]):
-                    # the collapse's reference sets the scale: its ratio error, and so its
-                    # fit_error, is zero by construction; it enters the fits with its whole
-                    # error (bootstrap and systematic), the conservative weight
-                    st["omega_star_err"] = float(w["error"])
                 if "systematic_estimated" in w and not bool(w["systematic_estimated"]):
                     st["excluded"]["omega_star"] = "the systematic error of omega* could not be estimated"
             else:
@@ -193,6 +188,20 @@ def state_table(table, omega_table, seed=0):
             st["excluded"]["omega_star"] = "no omega* collapse"
         out.append(st)
     return out
+
+
+def omega_fit_errors(rows):
+    """Errors of omega* for power-law fits across states, one per row of an omega* table.
+
+    The ratio errors (``fit_error``: the error of omega*_k / omega*_ref, without the noise of the
+    scale common to all states, which cancels in an exponent); the collapse's reference state,
+    whose ratio error is zero by construction, enters with its whole error (bootstrap and
+    systematic), the conservative weight.
+    """
+    e = rows["fit_error"].to_numpy(dtype=float)
+    if "reference" in rows:
+        e = np.where(rows["reference"].to_numpy(dtype=bool), rows["error"].to_numpy(dtype=float), e)
+    return e
 
 
 def _fit_power(x, y, e):

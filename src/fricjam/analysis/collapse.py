@@ -56,6 +56,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.store import jsonable
+from .dynamical import unconverged_alias
 from .kpm import RESOLUTION_FRACTION, KPMSpectrum
 from .options import AnalysisOptions
 from .spectrum import (
@@ -428,6 +429,7 @@ CUT_FACTOR = 5.0
 SLICE_MAX_FRACTION = 0.5
 
 
+@unconverged_alias
 def collapse_modes(packing, *matrix, method="auto", dense_max_dof=None, cut_factor=CUT_FACTOR,
                    source=None, options=None, **keywords):
     """The spectrum of one packing as the omega* collapse needs it.
@@ -470,7 +472,8 @@ def collapse_modes(packing, *matrix, method="auto", dense_max_dof=None, cut_fact
     if not (isinstance(limit, int) and limit >= 1):
         raise ValueError(f"dense_max_dof must be a positive integer, got {dense_max_dof!r}")
     # the collapse is of the frictional spectrum: a frictionless packing is taken at mu = 0+
-    options = AnalysisOptions.of(options or AnalysisOptions(friction="on"), *matrix, **keywords)
+    default = AnalysisOptions(friction="on") if options is None else options
+    options = AnalysisOptions.of(default, *matrix, **keywords)
     options = dict(options=options, source=source)
     if method != "auto":
         return vibrational_modes(packing, method=method, **options)

@@ -71,6 +71,9 @@ class AnalysisOptions:
         for name in ("remove_rattlers", "allow_unconverged"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, bool(getattr(self, name)))  # plain, JSON-able
+        for name in ("f_tol", "mobilized_tol"):
+            object.__setattr__(self, name, float(getattr(self, name)))
 
     @classmethod
     def of(cls, options=None, *matrix, **keywords):
@@ -83,7 +86,8 @@ class AnalysisOptions:
         *matrix : str
             ``variant``, ``friction``, ``mobilized`` in that order (the positional form).
         **keywords
-            Any field of :class:`AnalysisOptions`; ``None`` leaves the field as it is.
+            Any field of :class:`AnalysisOptions`.  ``None``, here or positionally, leaves the
+            field as it is (so that a caller can pass its own optional arguments through).
 
         Returns
         -------
@@ -91,14 +95,17 @@ class AnalysisOptions:
         """
         if options is not None and not isinstance(options, cls):
             raise TypeError(f"options must be an AnalysisOptions, got {type(options).__name__}")
+        if any(isinstance(m, cls) for m in matrix):
+            raise TypeError("an AnalysisOptions is passed as options=..., not positionally")
         if len(matrix) > len(POSITIONAL):
             raise TypeError(f"at most {len(POSITIONAL)} positional options ({', '.join(POSITIONAL)}), "
                             f"got {len(matrix)}")
         names = {f.name for f in fields(cls)}
         unknown = sorted(set(keywords) - names)
         if unknown:
-            raise TypeError(f"unknown analysis option(s) {', '.join(unknown)}; the options are "
-                            f"{', '.join(f.name for f in fields(cls))}")
+            raise TypeError(f"unknown keyword argument(s) {', '.join(unknown)}: neither a keyword of "
+                            "this function nor an analysis option (the options are "
+                            f"{', '.join(f.name for f in fields(cls))})")
         for name, value in zip(POSITIONAL, matrix):
             if name in keywords:
                 raise TypeError(f"{name} given both positionally and as a keyword")

@@ -12,9 +12,9 @@ def cmd_pack(args):
     from ..core.contact import ContactLaw
     from ..dem import checkpoint
     from ..dem.engine import NonFiniteError
-    from ..dem.threads import check_threads
     from ..dem.prepare import prepare
     from ..dem.settings import Protocol, Tolerances, validate
+    from ..dem.threads import check_threads
 
     law = ContactLaw(mu=args.mu, tangential=args.tangential, lever_arm=args.lever_arm)
     protocol = Protocol(distribution=args.distribution, shape=args.shape, relax=args.relax,

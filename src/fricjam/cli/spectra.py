@@ -147,6 +147,7 @@ def cmd_strain(args):
     if progress is not None:
         progress.done()
     try:
+        # the experiment's own flags (its --mobilized is stick / slide): no matrix flags here
         lr = elastic_moduli(pk, args.variant, mobilized="stick", allow_unconverged=args.allow_unconverged)
     except FloppyNetworkError as e:
         lr, floppy = None, str(e)

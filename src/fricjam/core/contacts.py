@@ -16,9 +16,6 @@ import numpy as np
 from .forces import (
     N_RECORD,
     NO_STRAIN,
-    GrainLoads,
-    Increments,
-    PairList,
     R_DELTA,
     R_FN,
     R_FT,
@@ -32,6 +29,9 @@ from .forces import (
     R_NY,
     R_R,
     R_SLIDE,
+    GrainLoads,
+    Increments,
+    PairList,
     contact_forces,
 )
 from .grains import INERTIA_FACTOR

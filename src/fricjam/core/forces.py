@@ -75,8 +75,8 @@ class Gather(NamedTuple):
     """The incidence list of the threaded loop (:func:`incidence`) and its scratch."""
 
     offsets: np.ndarray  # int64, (N + 1,): grain g's pairs are entries[offsets[g]:offsets[g + 1]]
-    entries: np.ndarray  # int64, (>= 2 capacity,): pair indices, ascending within each grain
-    buf: np.ndarray  # (capacity, N_BUFFER): per-pair contributions
+    entries: np.ndarray  # int64, (>= 2 n_pairs,): pair indices, ascending within each grain
+    buf: np.ndarray  # (>= n_pairs, N_BUFFER): per-pair contributions
 
 
 @njit

@@ -26,6 +26,7 @@ The *friction* mode of an analysis says which degrees of freedom it has:
     translations only, no tangential springs (the frictionless analysis).
 """
 
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -99,11 +100,16 @@ def check_friction(friction):
         raise ValueError(f"friction must be one of {list(FRICTION_MODES)}, got {friction!r}")
 
 
+def _real(x):
+    """A real number (numpy scalars included), not a bool."""
+    return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
+
+
 def check_thresholds(f_tol, mobilized_tol):
     """Raise a clear ValueError for a force or mobilization threshold out of range."""
-    if not (isinstance(f_tol, (int, float)) and np.isfinite(f_tol) and f_tol >= 0):
+    if not (_real(f_tol) and np.isfinite(f_tol) and f_tol >= 0):
         raise ValueError(f"f_tol must be a finite number >= 0, got {f_tol!r}")
-    if not (isinstance(mobilized_tol, (int, float)) and 0 <= mobilized_tol < 1):
+    if not (_real(mobilized_tol) and 0 <= mobilized_tol < 1):
         raise ValueError(f"mobilized_tol must be in [0, 1), got {mobilized_tol!r}")
 
 

@@ -1,2 +1,3 @@
-"""How a packing is made: neighbour lists, the integrator, the DEM engine, the preparation
-protocols (``fricjam-2``, ``fricjam-1``), their checkpoints and trajectories."""
+"""How a packing is made: neighbour lists, the integrator, the DEM engine and its thread policy,
+the preparation protocols (``fricjam-2``, ``fricjam-1``) and their convergence criteria, their
+checkpoints and trajectories."""

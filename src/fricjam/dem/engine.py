@@ -53,6 +53,7 @@ from .integrate import (
 from .neighbors import OVERFLOW, build_pairs, remap_history
 from .threads import THREADED_MIN_N, check_threads, default_threads  # noqa: F401 (re-exported)
 
+
 class NonFiniteError(FloatingPointError):
     """A position, force or torque stopped being finite.
 

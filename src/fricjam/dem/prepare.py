@@ -13,10 +13,10 @@ from ..core import box as _box
 from ..core.grains import diameters
 from . import checkpoint as _checkpoint
 from .engine import Engine
-from .threads import check_threads
 from .protocol import Preparation
 from .protocol1 import Fricjam1
 from .settings import PROTOCOL_VERSION, Protocol, Tolerances, validate
+from .threads import check_threads
 from .trajectory import check_trajectory, recording
 
 

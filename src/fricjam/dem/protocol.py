@@ -66,8 +66,8 @@ from ..core.grains import masses
 from ..core.network import force_bearing
 from ..core.packing import Convergence, Packing
 from ..core.store import jsonable
-from .engine import NonFiniteError
 from .criteria import is_balanced, is_converged, residuals
+from .engine import NonFiniteError
 from .integrate import INFLATE_RAMP, MODE_FIRE, MODE_MD, Control
 from .settings import Tolerances
 

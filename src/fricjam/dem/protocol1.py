@@ -24,9 +24,9 @@ import numpy as np
 
 from ..core.contact import contact_frequency, overlap_at_pressure
 from ..core.network import force_bearing
+from .criteria import is_balanced, is_converged, residuals
 from .engine import NonFiniteError
 from .integrate import MODE_FIRE, MODE_MD, Control
-from .criteria import is_balanced, is_converged, residuals
 from .protocol import drag_and_floor, to_packing
 
 #: Protocol defaults of this recipe (the fields that protocol 2 changed)

@@ -166,8 +166,8 @@ def packing_from_geometry(positions, radii, cell, law=None, f_n=None, f_t=None, 
     from .._version import __version__
     from ..core.contact import H_A, H_FT, N_HISTORY, ContactLaw, contact_radius
     from ..core.packing import Convergence, Packing
-    from ..dem.engine import Engine
     from ..dem.criteria import residuals
+    from ..dem.engine import Engine
     from ..dem.settings import Tolerances
 
     law = law or ContactLaw(mu=0.0)

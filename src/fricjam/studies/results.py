@@ -270,9 +270,11 @@ def _fits(table, omega_table, study):
 
 
 def _errors(w):
-    """Errors of omega* for fits across states: the ratio errors (without the scale noise common
-    to all states); 5% where none could be estimated (one packing per state)."""
-    e = w["fit_error"].values.astype(float)
+    """Errors of omega* for fits across states (:func:`fricjam.analysis.claims.omega_fit_errors`);
+    5% where none could be estimated (one packing per state)."""
+    from ..analysis.claims import omega_fit_errors
+
+    e = omega_fit_errors(w)
     return np.where(np.isfinite(e) & (e > 0), e, 0.05 * w["omega_star"].values)
 
 

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..analysis.dynamical import unconverged_alias
 from ..core import box
 
 #: the grain colour keys of :func:`draw_packing`
@@ -327,10 +328,10 @@ def mode_index(modes, k=None, lowest=False):
     return int(k)
 
 
-def mode_modes(packing, k=None, lowest=False, options=None, dense_max=6000):
+def mode_modes(packing, k=None, lowest=False, *matrix, options=None, dense_max=6000, **keywords):
     """Eigenvectors of ``packing`` enough to draw mode ``k`` (or the lowest non-zero one): dense
     up to ``dense_max`` degrees of freedom, else the lowest modes by shift-invert Lanczos, for
-    the matrix of ``options`` (an :class:`~fricjam.analysis.options.AnalysisOptions`)."""
+    the matrix of ``*matrix, options, **keywords`` (as in :func:`fricjam.vibrational_modes`)."""
     from ..analysis.dynamical import N_TRANSLATIONS
     from ..analysis.modes import vibrational_modes
     from ..analysis.options import AnalysisOptions
@@ -338,7 +339,7 @@ def mode_modes(packing, k=None, lowest=False, options=None, dense_max=6000):
 
     if k is not None and not (isinstance(k, (int, np.integer)) and k >= 0):
         raise ValueError(f"mode index k must be a non-negative integer, got {k!r}")
-    options = AnalysisOptions.of(options)
+    options = AnalysisOptions.of(options, *matrix, **keywords)
     net = contact_network(packing, **options.network())
     n_dof = (3 if net.rotations else 2) * int(np.count_nonzero(~net.rattler))
     if k is not None and k >= n_dof:
@@ -349,6 +350,7 @@ def mode_modes(packing, k=None, lowest=False, options=None, dense_max=6000):
     return vibrational_modes(packing, k=lowest_k, vectors=True, options=options)
 
 
+@unconverged_alias
 def draw_mode(packing, k=None, lowest=False, *matrix, modes=None, ax=None, size=7.0,
               options=None, **keywords):
     """Picture of one eigenmode: arrows for its translations, grain colours for its rotations.
@@ -382,7 +384,7 @@ def draw_mode(packing, k=None, lowest=False, *matrix, modes=None, ax=None, size=
 
     options = AnalysisOptions.of(options, *matrix, **keywords)
     if modes is None:
-        modes = mode_modes(packing, k, lowest, options)
+        modes = mode_modes(packing, k, lowest, options=options)
     if modes.vectors is None:
         raise ValueError("modes has no eigenvectors (compute them with vectors=True)")
     col = mode_index(modes, k, lowest)
