@@ -116,6 +116,19 @@ def test_unreadable_files(tmp_path, capsys):
         fricjam.load_packing(other)
 
 
+def test_a_closed_pipe_ends_a_command_quietly(tmp_path, frictional_packing):
+    """`fricjam info FILE --json | head -1`: the reader leaves early; no traceback, exit 0."""
+    import subprocess
+    import sys
+
+    path = frictional_packing.save(tmp_path / "p.h5")
+    proc = subprocess.Popen([sys.executable, "-m", "fricjam.cli", "info", str(path), "--json"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # before the first write: every write meets a closed pipe
+    err = proc.stderr.read().decode()
+    assert proc.wait() == 0 and "Traceback" not in err, err
+
+
 def test_truncated_file_is_reported(tmp_path, frictional_packing):
     path = frictional_packing.save(tmp_path / "p.h5")
     with h5py.File(path, "a") as f:

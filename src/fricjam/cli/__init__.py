@@ -6,9 +6,11 @@ Exit codes: 0 success; 2 bad input (nothing written); 3 a packing did not conver
 written, flagged ``converged = False``); 4 the result is not defined or not valid (``moduli``: a
 network with floppy modes; ``strain``: contacts changed or slid during the experiment;
 ``omega-star``: a state does not resolve its window); 5 some study tasks failed (an error; see
-``study status``).
+``study status``).  A command whose reader closes the pipe (``fricjam fit DIR | head``) stops
+quietly with 0.
 """
 
+import os
 import sys
 
 from .parser import build_parser
@@ -20,7 +22,13 @@ def main(argv=None):
     if getattr(args, "pressure", "absent") is None:
         args.pressure = [1e-4]
     try:
-        return args.func(args)
+        code = args.func(args)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
+        return code
     except (ValueError, FileNotFoundError, TypeError, ImportError) as e:
         print(f"fricjam {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # the reader went away (`fricjam fit DIR | head`): stop quietly, as Unix tools do
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
