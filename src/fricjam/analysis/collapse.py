@@ -473,12 +473,11 @@ def collapse_modes(packing, *matrix, method="auto", dense_max_dof=None, cut_fact
         raise ValueError(f"dense_max_dof must be a positive integer, got {dense_max_dof!r}")
     # the collapse is of the frictional spectrum: a frictionless packing is taken at mu = 0+
     default = AnalysisOptions(friction="on") if options is None else options
-    options = AnalysisOptions.of(default, *matrix, **keywords)
-    options = dict(options=options, source=source)
+    common = dict(options=AnalysisOptions.of(default, *matrix, **keywords), source=source)
     if method != "auto":
-        return vibrational_modes(packing, method=method, **options)
+        return vibrational_modes(packing, method=method, **common)
     # "auto" below the limit is dense, above it KPM
-    kpm = vibrational_modes(packing, method="auto", dense_max=limit, **options)
+    kpm = vibrational_modes(packing, method="auto", dense_max=limit, **common)
     if not isinstance(kpm, KPMSpectrum):
         return kpm
     choice = {"estimate": "kpm crossover fit", "cut_factor": float(cut_factor)}
@@ -496,6 +495,6 @@ def collapse_modes(packing, *matrix, method="auto", dense_max_dof=None, cut_fact
             raise
         choice["unresolved"] = str(e)
         method, cut = "dense", None
-    modes = vibrational_modes(packing, method=method, omega_max=cut, **options)
+    modes = vibrational_modes(packing, method=method, omega_max=cut, **common)
     modes.meta["cut_choice"] = {**choice, "method": method}
     return modes

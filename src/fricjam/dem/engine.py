@@ -49,8 +49,10 @@ from .integrate import (
     State,
     advance,
     advance_threaded,
+    rebuild,
+    rebuild_threaded,
 )
-from .neighbors import OVERFLOW, build_pairs, remap_history
+from .neighbors import OVERFLOW, remap_history
 from .threads import THREADED_MIN_N, check_threads, default_threads  # noqa: F401 (re-exported)
 
 
@@ -143,7 +145,6 @@ class Engine:
         self.sc = np.zeros(N_SCALARS)
         self.sc[S_SCALE] = self.sc[S_SCALE_BUILD] = float(scale)
         self._allocate(16 * n + 64)
-        _box.wrap_inplace(self.pos, self.cell, self.cell_inv)
         self._build()
         if pairs is not None and len(pairs):
             self._insert_history(np.asarray(pairs, dtype=np.int64), np.asarray(history, dtype=np.float64))
@@ -169,21 +170,17 @@ class Engine:
         self.buf = np.zeros((capacity if threaded else 1, N_BUFFER))
 
     def _build(self):
+        """Wrap the positions and rebuild the Verlet list with the stepper's own rebuild, growing
+        the pair arrays until it fits."""
+        build = rebuild_threaded if self.threads > 1 else rebuild
         while True:
-            count, status = build_pairs(self.pos, self.radii, self.cell, self.cell_inv, self.skin,
-                                        self.spi, self.spj)
+            count, status = build(self.state, self.cell, self.cell_inv, self.skin, self.n_pairs)
             if status != OVERFLOW:
                 break
             self._allocate(int(count * 1.25) + 64)
-        remap_history(self.pairs, int(self.sc[S_NPAIRS]), PairList(self.spi, self.spj, self.shist),
-                      count)
-        self.pi[:count], self.pj[:count], self.hist[:count] = self.spi[:count], self.spj[:count], self.shist[:count]
         self.sc[S_NPAIRS] = count
-        self.xb[:] = self.pos
         self.sc[S_SCALE_BUILD] = self.sc[S_SCALE]
         self.sc[S_BUILDS] += 1
-        if self.threads > 1:
-            incidence(self.n, self.pairs, count, self.gather)
 
     def _insert_history(self, pairs, history):
         k = int(self.sc[S_NPAIRS])
@@ -271,7 +268,6 @@ class Engine:
         self.cell_inv = np.linalg.inv(self.cell)
         self.evaluate(affine=np.eye(2) - np.linalg.inv(a))
         # the list stays valid for strains << skin / cutoff; rebuild so the skin is whole again
-        _box.wrap_inplace(self.pos, self.cell, self.cell_inv)
         self._build()
 
     def set_scale(self, scale):
@@ -285,7 +281,6 @@ class Engine:
         d = np.sqrt(np.max(np.sum((self.pos - self.xb) ** 2, axis=1)))
         growth = 2.0 * max(self.scale - self.sc[S_SCALE_BUILD], 0.0) * self.r0.max()
         if 2 * d + growth > self.skin:
-            _box.wrap_inplace(self.pos, self.cell, self.cell_inv)
             self._build()
 
     def run(self, n_steps, control):

@@ -149,8 +149,10 @@ def _inverse_mass_scale(s, mass_exp):
 
 
 @njit
-def _rebuild(st, h, hinv, skin, n_pairs):
-    """Rebuild the pair list into the scratch arrays, carry history over, copy back."""
+def rebuild(st, h, hinv, skin, n_pairs):
+    """Rebuild the pair list into the scratch arrays, carry history over, copy back (positions
+    are wrapped into the cell first).  Returns ``(count, status)``; on :data:`OVERFLOW` the list
+    is unchanged and the pair arrays must hold ``count`` rows."""
     pos, pairs, new = st.pos, st.pairs, st.scratch
     wrap_inplace(pos, h, hinv)
     count, status = build_pairs(pos, st.radii, h, hinv, skin, new.i, new.j)
@@ -165,9 +167,9 @@ def _rebuild(st, h, hinv, skin, n_pairs):
 
 
 @njit
-def _rebuild_threaded(st, h, hinv, skin, n_pairs):
-    """:func:`_rebuild`, plus the incidence list of the threaded force loop."""
-    count, status = _rebuild(st, h, hinv, skin, n_pairs)
+def rebuild_threaded(st, h, hinv, skin, n_pairs):
+    """:func:`rebuild`, plus the incidence list of the threaded force loop."""
+    count, status = rebuild(st, h, hinv, skin, n_pairs)
     if status == OK:
         incidence(st.pos.shape[0], st.pairs, count, st.gather)
     return count, status
@@ -410,7 +412,7 @@ def _advance_py(st, ctl, law, inv_ci, mass_exp, h, hinv, p_norm, sc, n_steps):
     partial = np.zeros((nb, 5))
     r0max = r0.max()
     if sc[S_PENDING] > 0.0 and n_steps > 0:  # a rebuild that overflowed: redo it, larger
-        count, status = _rebuild(st, h, hinv, ctl.skin, int(sc[S_NPAIRS]))
+        count, status = rebuild(st, h, hinv, ctl.skin, int(sc[S_NPAIRS]))
         if status != OK:
             sc[S_NEEDED] = count
             return OVERFLOW
@@ -458,7 +460,7 @@ def _advance_py(st, ctl, law, inv_ci, mass_exp, h, hinv, p_norm, sc, n_steps):
         sc[S_TIME] += dt
         growth = 2.0 * max(s - sc[S_SCALE_BUILD], 0.0) * r0max
         if 2.0 * math.sqrt(dmax2) + growth > ctl.skin:
-            count, status = _rebuild(st, h, hinv, ctl.skin, int(sc[S_NPAIRS]))
+            count, status = rebuild(st, h, hinv, ctl.skin, int(sc[S_NPAIRS]))
             if status != OK:
                 sc[S_PENDING] = 1.0
                 sc[S_NEEDED] = count
@@ -480,4 +482,4 @@ _finish_step_threaded = njit(variant(
     _kick=_kick_threaded, _fire_sums=_fire_sums_threaded, _fire_update=_fire_update_threaded))
 advance_threaded = njit(variant(
     _advance_py, "advance_threaded", _finish_step=_finish_step_threaded,
-    _rebuild=_rebuild_threaded, _kick_drift=_kick_drift_threaded, _set_radii=_set_radii_threaded))
+    rebuild=rebuild_threaded, _kick_drift=_kick_drift_threaded, _set_radii=_set_radii_threaded))
