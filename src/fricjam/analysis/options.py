@@ -100,12 +100,11 @@ class AnalysisOptions:
         if len(matrix) > len(POSITIONAL):
             raise TypeError(f"at most {len(POSITIONAL)} positional options ({', '.join(POSITIONAL)}), "
                             f"got {len(matrix)}")
-        names = {f.name for f in fields(cls)}
-        unknown = sorted(set(keywords) - names)
+        names = [f.name for f in fields(cls)]
+        unknown = sorted(set(keywords) - set(names))
         if unknown:
             raise TypeError(f"unknown keyword argument(s) {', '.join(unknown)}: neither a keyword of "
-                            "this function nor an analysis option (the options are "
-                            f"{', '.join(f.name for f in fields(cls))})")
+                            f"this function nor an analysis option (the options are {', '.join(names)})")
         for name, value in zip(POSITIONAL, matrix):
             if name in keywords:
                 raise TypeError(f"{name} given both positionally and as a keyword")
