@@ -7,6 +7,7 @@ table per state (converged count, median wall time and steps, corrections, recov
 
     python benchmarks/bench_lowp.py --out lowp.jsonl [--seeds 5] [--n 1000]
     python benchmarks/bench_lowp.py --out lowp.jsonl --table        # the table only
+    python benchmarks/bench_lowp.py --out lowp.jsonl --p 1e-7       # one pressure of the grid
 """
 
 import argparse
@@ -32,6 +33,7 @@ def main():
     ap.add_argument("--out", required=True, help="JSON lines file (appended; done rows are skipped)")
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--n", type=int, default=1000)
+    ap.add_argument("--p", nargs="+", type=float, help="run only these pressures of the grid")
     ap.add_argument("--table", action="store_true", help="only print the table of --out")
     a = ap.parse_args()
     rows = [json.loads(x) for x in Path(a.out).read_text().splitlines()] if Path(a.out).exists() else []
@@ -41,6 +43,8 @@ def main():
         fricjam.prepare(64, 0.5, 1e-3, seed=0)  # compile outside the timing
         done = {(r["mu"], r["p"], r["seed"]) for r in rows if r["n"] == a.n}
         for p, mu in GRID:
+            if a.p is not None and p not in a.p:
+                continue
             for seed in range(a.seeds):
                 if (label(mu), p, seed) in done:
                     continue
@@ -50,7 +54,8 @@ def main():
                 row = {"n": a.n, "mu": label(mu), "p": p, "seed": seed, "converged": c.converged,
                        "reason": c.reason, "wall": time.perf_counter() - t, "steps": c.steps,
                        "corrections": c.corrections, "recoveries": c.recoveries,
-                       "z": pk.summary()["z"], "phi": pk.phi, "version": fricjam.__version__}
+                       "z": pk.summary()["z"], "phi": pk.phi, "version": fricjam.__version__,
+                       "protocol_version": pk.protocol.get("version")}
                 rows.append(row)
                 with open(a.out, "a") as f:
                     f.write(json.dumps(row) + "\n")

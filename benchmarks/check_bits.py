@@ -20,7 +20,7 @@ def fingerprint(*arrays):
 
 
 def main():
-    for recipe in ("fricjam-2", "fricjam-1"):
+    for recipe in ("fricjam-3", "fricjam-2", "fricjam-1"):
         pk = fricjam.prepare(64, 0.5, 1e-3, seed=3, protocol=fricjam.Protocol(recipe=recipe))
         print(f"packing {recipe}", fingerprint(*[getattr(pk, a) for a in fricjam.Packing.ARRAYS]))
     for mu in (0.5, 0.0):

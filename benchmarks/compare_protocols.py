@@ -1,16 +1,18 @@
 #!/usr/bin/env python3
 """Is a new preparation protocol a speed-up or a new protocol?  z, phi and the mobilized fraction
-against the stored packings of fricjam 0.1's protocol 1.
+against the stored packings of an earlier recipe.
 
 The grid is the one the performance issue names: N = 512; mu = 0.1, 1, inf; p = 1e-6, 1e-5,
-1e-3; seeds 0 ... S-1 (12 stored per state in ``data/protocol1_n512.jsonl``, made by fricjam 0.1
-on this project's 2-core machine).  Per state and quantity, the difference of the means is
-compared with its standard error sqrt(s_a^2 / n_a + s_b^2 / n_b): a difference within 2 standard
-errors is consistent with no change (about one comparison in twenty misses by chance; rerun it
-with more seeds before concluding).
+1e-3; seeds 0 ... S-1 (12 stored per state in ``data/protocol1_n512.jsonl``, made by fricjam 0.1,
+and ``data/protocol2_n512.jsonl``, made by the fricjam-2 recipe, both on this project's 2-core
+machine).  Per state and quantity, the difference of the means is compared with its standard
+error sqrt(s_a^2 / n_a + s_b^2 / n_b): a difference within 2 standard errors is consistent with
+no change (about one comparison in twenty misses by chance; rerun it with more seeds before
+concluding).
 
-    python benchmarks/compare_protocols.py --seeds 12 --out protocol2_n512.jsonl   # run, compare
-    python benchmarks/compare_protocols.py --new protocol2_n512.jsonl               # compare only
+    python benchmarks/compare_protocols.py --seeds 12 --out protocol3_n512.jsonl   # run, compare
+    python benchmarks/compare_protocols.py --new protocol3_n512.jsonl --reference 2 # compare only
+    python benchmarks/compare_protocols.py --out part.jsonl --first 6 --seeds 12    # seeds 6-11
 """
 
 import argparse
@@ -22,7 +24,7 @@ from collections import defaultdict
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-REFERENCE = HERE / "data" / "protocol1_n512.jsonl"
+REFERENCES = {1: HERE / "data" / "protocol1_n512.jsonl", 2: HERE / "data" / "protocol2_n512.jsonl"}
 GRID = [(p, mu) for p in (1e-3, 1e-5, 1e-6) for mu in (0.1, 1.0, math.inf)]
 QUANTITIES = ("z", "phi", "mobilized_fraction")
 
@@ -31,17 +33,19 @@ def label(mu):
     return "inf" if mu == "inf" or (isinstance(mu, float) and math.isinf(mu)) else float(mu)
 
 
-def run(out, seeds, n=512):
-    """Prepare the grid with the installed fricjam, one JSON line per packing in ``out``."""
+def run(out, seeds, n=512, first=0, recipe=None, grid=GRID):
+    """Prepare the states of ``grid`` for seeds ``first ... seeds - 1`` with a recipe (default:
+    the installed fricjam's default), one JSON line per packing in ``out``."""
     import fricjam
 
+    protocol = fricjam.Protocol() if recipe is None else fricjam.Protocol(recipe=recipe)
     done = {(r["mu"], r["p"], r["seed"]) for r in read(out)} if Path(out).exists() else set()
-    for seed in range(seeds):
-        for p, mu in GRID:
+    for seed in range(first, seeds):
+        for p, mu in grid:
             if (label(mu), p, seed) in done:
                 continue
             t = time.perf_counter()
-            pk = fricjam.prepare(n, mu, p, seed=seed)
+            pk = fricjam.prepare(n, mu, p, seed=seed, protocol=protocol)
             s, c = pk.summary(), pk.convergence
             row = {"n": n, "mu": label(mu), "p": p, "seed": seed, "z": s["z"], "z_all": s["z_all"],
                    "phi": pk.phi, "mobilized_fraction": s["mobilized_fraction"],
@@ -95,17 +99,26 @@ def main():
     ap.add_argument("--new", help="JSON lines of the new protocol (default: run it into --out)")
     ap.add_argument("--out", default="protocol_new_n512.jsonl", help="where to run the new protocol")
     ap.add_argument("--seeds", type=int, default=12, help="seeds per state (default 12)")
+    ap.add_argument("--first", type=int, default=0, help="first seed to run (default 0)")
+    ap.add_argument("--reference", type=int, choices=sorted(REFERENCES), default=2,
+                    help="the recipe compared against (default 2)")
+    ap.add_argument("--recipe", help="the recipe to run (default: fricjam's default)")
+    ap.add_argument("--mu", nargs="+", type=float, help="run only these mu of the grid")
+    ap.add_argument("--p", nargs="+", type=float, help="run only these p of the grid")
+    ap.add_argument("--reference-file", help="JSON lines to compare against instead of --reference")
     ap.add_argument("--json", action="store_true", help="print the comparison as JSON")
     a = ap.parse_args()
     if a.new is None:
-        run(a.out, a.seeds)
+        grid = [(p, mu) for p, mu in GRID if (a.mu is None or mu in a.mu) and (a.p is None or p in a.p)]
+        run(a.out, a.seeds, first=a.first, recipe=a.recipe, grid=grid)
         a.new = a.out
-    table = compare(read(REFERENCE), read(a.new), a.seeds)
+    reference = read(a.reference_file or REFERENCES[a.reference])
+    table = compare(reference, read(a.new), a.seeds)
     if a.json:
         json.dump(table, sys.stdout, indent=1)
         print()
         return
-    print(f"{'mu':>5} {'p':>7} {'quantity':>19} {'protocol 1':>11} {'new':>11} {'diff':>10} "
+    print(f"{'mu':>5} {'p':>7} {'quantity':>19} {f'protocol {a.reference}':>11} {'new':>11} {'diff':>10} "
           f"{'SE':>9} {'|d|/SE':>7}  verdict")
     for r in table:
         print(f"{r['mu']!s:>5} {r['p']:>7g} {r['quantity']:>19} {r['reference']:>11.5f} "

@@ -285,4 +285,26 @@ def test_recipe_fricjam_1_is_fricjam_0_1s_protocol():
     # and protocol 2 is another trajectory
     assert fricjam.prepare(64, 0.5, 1e-3, seed=3).convergence.steps != old.convergence.steps
     with pytest.raises(ValueError, match="recipe must be one of"):
-        Protocol(recipe="fricjam-3")
+        Protocol(recipe="fricjam-9")
+
+
+def test_recipe_fricjam_3_stops_inflating_a_low_target_at_half_of_it():
+    """fricjam-3 (the default) is fricjam-2's trajectory, bit for bit, at and above p_liquid;
+    below it, its inflation at the target's rates ends within 50 % of the target where
+    fricjam-2's goes on to 2 %, and both converge.  Each packing stores its recipe's version."""
+    two = Protocol(recipe="fricjam-2")
+    assert Protocol().recipe == "fricjam-3" and two.inflate_tol_liquid == two.inflate_tol == 0.02
+    a, b = fricjam.prepare(64, 0.5, 1e-3, seed=3), fricjam.prepare(64, 0.5, 1e-3, seed=3, protocol=two)
+    for name in fricjam.Packing.ARRAYS:
+        assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
+    ratios = {}
+    for recipe, tol, version in (("fricjam-3", 0.5, 3), ("fricjam-2", 0.02, 2)):
+        pk = fricjam.prepare(128, 0.5, 1e-5, seed=3, protocol=Protocol(recipe=recipe))
+        assert pk.converged, pk.convergence.reason
+        assert pk.protocol["version"] == version
+        inflation = [st for st in pk.convergence.stages if st["note"] == "at the target's rates"]
+        assert len(inflation) == 1
+        ratios[recipe] = inflation[0]["p_ratio"]
+        assert abs(ratios[recipe] - 1) < tol
+        check_criteria(pk)
+    assert abs(ratios["fricjam-3"] - 1) > 0.02  # it stopped early (or this test checks nothing)

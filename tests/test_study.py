@@ -223,7 +223,8 @@ def test_a_changed_protocol_reruns_every_task(tmp_path, monkeypatch):
         assert run_task(t, tmp_path)["status"] == "ok"
     assert pending(study, tmp_path) == []
     old = {t.packing_id for t in study.tasks()}
-    monkeypatch.setattr(fricjam.dem.settings, "PROTOCOL_VERSION", fricjam.dem.settings.PROTOCOL_VERSION + 1)
+    versions = fricjam.dem.settings.RECIPE_VERSIONS
+    monkeypatch.setitem(versions, "fricjam-3", versions["fricjam-3"] + 10)
     assert {t.packing_id for t in study.tasks()}.isdisjoint(old)
     assert len(pending(study, tmp_path)) == 2  # every task runs again ...
     for t in study.tasks():

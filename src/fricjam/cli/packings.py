@@ -21,8 +21,8 @@ def cmd_pack(args):
                         max_steps=args.max_steps, recipe=args.protocol)
     tol = Tolerances()
     validate(args.n, args.mu, args.pressure, args.seed, protocol, tol, law)
-    if args.protocol != "fricjam-2" or args.trajectory:
-        args.no_checkpoint = True  # checkpoints are protocol 2's, and lose a trajectory's frames
+    if args.protocol == "fricjam-1" or args.trajectory:
+        args.no_checkpoint = True  # fricjam-1 has none, and they would lose a trajectory's frames
     traj = [None] * len(args.pressure)
     if args.trajectory:
         from ..dem.trajectory import check_trajectory

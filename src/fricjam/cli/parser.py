@@ -93,8 +93,8 @@ def build_parser():
     pk.add_argument("--lever-arm", choices=list(LEVER_ARMS), default="overlap",
                     help="lever arm convention (default overlap: R - delta/2)")
     pk.add_argument("--relax", choices=RELAX_METHODS, default="fire", help="relaxation at fixed radii")
-    pk.add_argument("--protocol", choices=RECIPES, default="fricjam-2",
-                    help="preparation recipe: protocol 2 (default) or fricjam 0.1's protocol 1")
+    pk.add_argument("--protocol", choices=RECIPES, default=RECIPES[0],
+                    help=f"preparation recipe (default {RECIPES[0]}; fricjam-1 is fricjam 0.1's)")
     pk.add_argument("--max-steps", type=positive_type(int, "max-steps"), default=3_000_000,
                     help="step budget per packing (default 3e6)")
     pk.add_argument("--threads", type=positive_type(int, "threads"), default=None,

@@ -15,7 +15,7 @@ from . import checkpoint as _checkpoint
 from .engine import Engine
 from .protocol import Preparation
 from .protocol1 import Fricjam1
-from .settings import PROTOCOL_VERSION, Protocol, Tolerances, validate
+from .settings import RECIPE_VERSIONS, Protocol, Tolerances, validate
 from .threads import check_threads
 from .trajectory import check_trajectory, recording
 
@@ -91,8 +91,8 @@ def prepare(n, mu=None, pressure=None, seed=0, *, law=None, protocol=None, toler
     if not (isinstance(checkpoint_every, (int, float)) and checkpoint_every >= 0):
         raise ValueError(f"checkpoint_every must be a number of seconds >= 0, got {checkpoint_every!r}")
 
-    if checkpoint is not None and protocol.recipe != "fricjam-2":
-        raise ValueError(f"checkpoints need the fricjam-2 recipe, not {protocol.recipe!r}")
+    if checkpoint is not None and protocol.recipe == "fricjam-1":
+        raise ValueError("checkpoints need the fricjam-3 or fricjam-2 recipe, not 'fricjam-1'")
     paths = [None] * len(targets)
     if trajectory is not None:
         many = [trajectory] if isinstance(trajectory, (str, Path)) else list(trajectory)
@@ -103,10 +103,10 @@ def prepare(n, mu=None, pressure=None, seed=0, *, law=None, protocol=None, toler
         if checkpoint is not None:
             raise ValueError("a trajectory and a checkpoint do not go together (a resumed run "
                              "would lose the frames before the interruption)")
-        if protocol.recipe != "fricjam-2":
-            raise ValueError(f"trajectories need the fricjam-2 recipe, not {protocol.recipe!r}")
+        if protocol.recipe == "fricjam-1":
+            raise ValueError("trajectories need the fricjam-3 or fricjam-2 recipe, not 'fricjam-1'")
     meta = {"protocol": asdict(protocol), "tolerances": asdict(tolerances), "ladder": bool(ladder),
-            "version": PROTOCOL_VERSION if protocol.recipe == "fricjam-2" else 1}
+            "version": RECIPE_VERSIONS[protocol.recipe]}
     Recipe = Fricjam1 if protocol.recipe == "fricjam-1" else Preparation
     start = lambda: random_start(n, law, protocol, seed, threads)  # noqa: E731
     if checkpoint is not None:

@@ -13,7 +13,12 @@ recorded with its steps and wall time in ``Packing.convergence.stages``:
    per step) until p is within ``inflate_tol`` of the target.  For targets below ``p_liquid``
    the liquid is first compressed at the rates of a ``p_liquid`` target, up to the packing
    fraction ``phi_liquid``: the target's rates, quasi-static on the scale of its tiny overlap,
-   would spend most of the run compressing a liquid that relaxes on the drag time.
+   would spend most of the run compressing a liquid that relaxes on the drag time.  For those
+   targets the inflation at the target's rates ends once p is within ``inflate_tol_liquid``
+   (0.5 in fricjam-3): its pressure there is mostly dynamic (the relaxation of stage 3 unjams
+   the packing whether it stopped at 2 % or at 50 % of the target: measured at p = 1e-6, where
+   the last approach from 50 % to 2 % took 70 % of fricjam-2's steps), and the corrections of
+   stage 4 find the jammed state either way.
 3. **relax.** With the radii fixed, FIRE 2.0 (or the damped dynamics) until the force and torque
    residuals meet the tolerances.  If the pressure falls below ``p_switch`` of the target, the
    packing has unjammed: it is **recovered** by an affine re-inflation (one target overlap in
@@ -46,13 +51,17 @@ The trajectory is a function of the engine's arrays and of a small JSON-able rec
 stage machine (:class:`Preparation`), so a preparation can be checkpointed between chunks of
 steps and resumed to the same bits (:func:`~fricjam.dem.prepare.prepare` with ``checkpoint=``).
 
-**Protocol versions.** :data:`PROTOCOL_VERSION` numbers the recipe; it is stored with every
-packing and is part of every study task's identity, so that a study never mixes packings of two
-recipes.  Version 1 (fricjam 0.1) inflated at ``rate_fast`` up to 1 % of the target pressure and
-at the feedback rate above it, used ``c_dt = 0.15``, FIRE 1.0 with ``c_fire = 0.5`` and secant
-corrections without a bracket, and gave up when the packing unjammed repeatedly; it did not reach
-p <~ 1e-6.  Version 2 (this one) changes the trajectory, and ``benchmarks/compare_protocols.py``
-shows that z, phi and the mobilized fraction are statistically unchanged (benchmarks/README.md).
+**Protocol versions.** :data:`~fricjam.dem.settings.RECIPE_VERSIONS` numbers the recipes; the
+version is stored with every packing and is part of every study task's identity, so that a study
+never mixes packings of two recipes.  Version 1 (``fricjam-1``, fricjam 0.1) inflated at
+``rate_fast`` up to 1 % of the target pressure and at the feedback rate above it, used
+``c_dt = 0.15``, FIRE 1.0 with ``c_fire = 0.5`` and secant corrections without a bracket, and
+gave up when the packing unjammed repeatedly; it did not reach p <~ 1e-6.  Version 2
+(``fricjam-2``) is this module with ``inflate_tol_liquid = inflate_tol = 0.02``; version 3
+(``fricjam-3``, the default) ends the inflation of targets below ``p_liquid`` at 50 % of the
+target, and is the same trajectory as version 2, bit for bit, at and above ``p_liquid``.
+``benchmarks/compare_protocols.py`` compares each with the one before (z, phi and the mobilized
+fraction; benchmarks/README.md).
 """
 
 import math
@@ -187,6 +196,11 @@ class Preparation:
         self._close()
         r["finished"], r["stable"], r["reason"] = True, bool(stable), reason
 
+    @property
+    def _inflate_tol(self):
+        pr = self.protocol
+        return pr.inflate_tol_liquid if self.p_target < pr.p_liquid else pr.inflate_tol
+
     def _ctl(self, mode, inflate):
         return _control(self.engine, self.protocol, self.p_target, self.law, mode, inflate,
                         self.record["drive"] if inflate else None)
@@ -261,7 +275,7 @@ class Preparation:
             if self.engine.packing_fraction() >= self.protocol.phi_liquid:
                 r["drive"] = None
                 self._open("inflate", "at the target's rates")
-        elif abs(p / self.p_target - 1) < self.protocol.inflate_tol:
+        elif abs(p / self.p_target - 1) < self._inflate_tol:
             self._open("relax")
 
     def _after_relax(self):

@@ -12,13 +12,17 @@ from ..core.contact import ContactLaw
 from ..core.grains import DISTRIBUTIONS, check_shape
 
 RELAX_METHODS = ("fire", "damped")
-#: version of the preparation recipe (see the module docstring)
-PROTOCOL_VERSION = 2
-#: the selectable recipes: this module's, and fricjam 0.1's (:mod:`fricjam.dem.protocol1`)
-RECIPES = ("fricjam-2", "fricjam-1")
+#: the selectable recipes (:mod:`fricjam.dem.protocol`; fricjam 0.1's: :mod:`fricjam.dem.protocol1`)
+#: and their versions, stored with every packing and part of every study task's identity
+RECIPE_VERSIONS = {"fricjam-3": 3, "fricjam-2": 2, "fricjam-1": 1}
+RECIPES = tuple(RECIPE_VERSIONS)
+#: version of the default preparation recipe
+PROTOCOL_VERSION = RECIPE_VERSIONS[RECIPES[0]]
 #: defaults of the Protocol fields that depend on the recipe
-RECIPE_DEFAULTS = {"fricjam-2": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600},
-                   "fricjam-1": {"c_dt": 0.15, "c_fire": 0.5, "max_corrections": 40}}
+RECIPE_DEFAULTS = {
+    "fricjam-3": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600, "inflate_tol_liquid": 0.5},
+    "fricjam-2": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600},
+    "fricjam-1": {"c_dt": 0.15, "c_fire": 0.5, "max_corrections": 40}}
 
 
 @dataclass(frozen=True)
@@ -94,6 +98,12 @@ class Protocol:
         Fraction of the target pressure below which a relaxed packing counts as unjammed.
     inflate_tol : float
         The inflation stage ends once |p / p_target - 1| < inflate_tol.
+    inflate_tol_liquid : float or None
+        The same for targets below ``p_liquid`` (those reached from a compressed liquid): 0.5 in
+        fricjam-3, ``inflate_tol`` in the older recipes.  There the inflation at the
+        target's rates is not quasi-static (its pressure is mostly dynamic: the first relaxation
+        at fixed radii unjams the packing), so its slow last approach to the target is not run
+        and the corrections find the jammed state (:mod:`fricjam.dem.protocol`).
     relax : {"fire", "damped"}
         Relaxation at fixed radii: FIRE 2.0 (Guenole et al. 2020) or the damped dynamics.
     c_dt : float
@@ -111,11 +121,14 @@ class Protocol:
         Largest number of affine pressure corrections.
     max_recoveries : int
         Largest number of re-inflations of a packing that unjammed (protocol 2).
-    recipe : {"fricjam-2", "fricjam-1"}
-        The preparation recipe: this module's (default), or fricjam 0.1's
-        (:mod:`fricjam.dem.protocol1`, which ignores ``p_slow``, ``grow_max``, ``p_liquid``,
-        ``phi_liquid`` and ``max_recoveries``).  ``c_dt``, ``c_fire`` and ``max_corrections``
-        default to the recipe's values (0.7, 1.0, 600 and 0.15, 0.5, 40).
+    recipe : {"fricjam-3", "fricjam-2", "fricjam-1"}
+        The preparation recipe (:mod:`fricjam.dem.protocol`): fricjam-3 (default) reaches the
+        target by inflation alone, going back to the last relaxed state below the target when
+        a step overshoots; fricjam-2 deflates an overshooting packing instead; fricjam-1 is
+        fricjam 0.1's (:mod:`fricjam.dem.protocol1`, which ignores ``p_slow``, ``grow_max``,
+        ``p_liquid``, ``phi_liquid`` and ``max_recoveries``).  ``c_dt``, ``c_fire``,
+        ``max_corrections`` and ``inflate_tol_liquid`` default to the recipe's values
+        (:data:`RECIPE_DEFAULTS`).
     """
 
     phi0: float = 0.4
@@ -136,6 +149,7 @@ class Protocol:
     phi_liquid: float = 0.7
     p_switch: float = 0.01
     inflate_tol: float = 0.02
+    inflate_tol_liquid: float | None = None
     relax: str = "fire"
     c_dt: float | None = None
     c_fire: float | None = None
@@ -144,12 +158,13 @@ class Protocol:
     max_steps: int = 3_000_000
     max_corrections: int | None = None
     max_recoveries: int = 300
-    recipe: str = "fricjam-2"
+    recipe: str = "fricjam-3"
 
     def __post_init__(self):
         if self.recipe not in RECIPES:
             raise ValueError(f"recipe must be one of {RECIPES}, got {self.recipe!r}")
-        for name, value in RECIPE_DEFAULTS[self.recipe].items():
+        defaults = {"inflate_tol_liquid": self.inflate_tol, **RECIPE_DEFAULTS[self.recipe]}
+        for name, value in defaults.items():
             if getattr(self, name) is None:
                 object.__setattr__(self, name, value)
         check_shape(self.shape)
@@ -161,6 +176,7 @@ class Protocol:
             raise ValueError(f"phi0 must be in (0, 0.6) for random sequential addition, got {self.phi0!r}")
         positive = ("dmin", "dmax", "size_ratio", "gamma_factor", "rate_fast", "slow_factor",
                     "p_slow", "grow_max", "p_liquid", "phi_liquid", "p_switch", "inflate_tol",
+                    "inflate_tol_liquid",
                     "c_dt", "c_fire", "skin", "chunk", "max_steps", "max_corrections")
         for name in positive + ("gamma", "gamma_rot", "rate_slow"):
             v = getattr(self, name)

@@ -278,17 +278,19 @@ class Task:
     def packing_params(self):
         """The resolved preparation parameters: every field of the law, protocol and tolerances
         (defaults included, numbers as floats), the task schema and the version of the
-        preparation recipe (:data:`fricjam.dem.settings.PROTOCOL_VERSION`), so that a changed recipe
+        preparation recipe (:data:`fricjam.dem.settings.RECIPE_VERSIONS`), so that a changed recipe
         never reuses the packings of the old one."""
         from ..core.contact import ContactLaw
-        from ..dem.settings import PROTOCOL_VERSION, Protocol, Tolerances
+        from ..dem.settings import RECIPE_VERSIONS, Protocol, Tolerances
 
         s = self.study
         law = asdict(ContactLaw(mu=mu_value(self.mu), **s.law))
-        return {"schema": TASK_SCHEMA, "protocol_version": PROTOCOL_VERSION, "n": self.n,
+        protocol = Protocol(**s.protocol)
+        return {"schema": TASK_SCHEMA, "protocol_version": RECIPE_VERSIONS[protocol.recipe],
+                "n": self.n,
                 "pressure": float(self.pressure), "seed": self.seed,
                 "law": {k: float(v) if isinstance(v, (int, float)) else v for k, v in law.items()},
-                "protocol": asdict(Protocol(**s.protocol)),
+                "protocol": asdict(protocol),
                 "tolerances": {k: float(v) for k, v in asdict(Tolerances(**s.tolerances)).items()}}
 
     def params(self):
