@@ -120,12 +120,11 @@ class Protocol:
     max_corrections : int
         Largest number of affine pressure corrections.
     max_recoveries : int
-        Largest number of re-inflations of a packing that unjammed (protocol 2).
+        Largest number of re-inflations of a packing that unjammed (protocols 2 and 3).
     recipe : {"fricjam-3", "fricjam-2", "fricjam-1"}
-        The preparation recipe (:mod:`fricjam.dem.protocol`): fricjam-3 (default) reaches the
-        target by inflation alone, going back to the last relaxed state below the target when
-        a step overshoots; fricjam-2 deflates an overshooting packing instead; fricjam-1 is
-        fricjam 0.1's (:mod:`fricjam.dem.protocol1`, which ignores ``p_slow``, ``grow_max``,
+        The preparation recipe (:mod:`fricjam.dem.protocol`): fricjam-3 (default) and
+        fricjam-2 differ only in ``inflate_tol_liquid`` (and so only below ``p_liquid``);
+        fricjam-1 is fricjam 0.1's (:mod:`fricjam.dem.protocol1`, which ignores ``p_slow``, ``grow_max``,
         ``p_liquid``, ``phi_liquid`` and ``max_recoveries``).  ``c_dt``, ``c_fire``,
         ``max_corrections`` and ``inflate_tol_liquid`` default to the recipe's values
         (:data:`RECIPE_DEFAULTS`).
