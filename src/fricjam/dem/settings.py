@@ -124,8 +124,8 @@ class Protocol:
     recipe : {"fricjam-3", "fricjam-2", "fricjam-1"}
         The preparation recipe (:mod:`fricjam.dem.protocol`): fricjam-3 (default) and
         fricjam-2 differ only in ``inflate_tol_liquid`` (and so only below ``p_liquid``);
-        fricjam-1 is fricjam 0.1's (:mod:`fricjam.dem.protocol1`, which ignores ``p_slow``, ``grow_max``,
-        ``p_liquid``, ``phi_liquid`` and ``max_recoveries``).  ``c_dt``, ``c_fire``,
+        fricjam-1 is fricjam 0.1's (:mod:`fricjam.dem.protocol1`, which ignores ``p_slow``,
+        ``grow_max``, ``p_liquid``, ``phi_liquid`` and ``max_recoveries``).  ``c_dt``, ``c_fire``,
         ``max_corrections`` and ``inflate_tol_liquid`` default to the recipe's values
         (:data:`RECIPE_DEFAULTS`).
     """
@@ -175,8 +175,8 @@ class Protocol:
             raise ValueError(f"phi0 must be in (0, 0.6) for random sequential addition, got {self.phi0!r}")
         positive = ("dmin", "dmax", "size_ratio", "gamma_factor", "rate_fast", "slow_factor",
                     "p_slow", "grow_max", "p_liquid", "phi_liquid", "p_switch", "inflate_tol",
-                    "inflate_tol_liquid",
-                    "c_dt", "c_fire", "skin", "chunk", "max_steps", "max_corrections")
+                    "inflate_tol_liquid", "c_dt", "c_fire", "skin", "chunk", "max_steps",
+                    "max_corrections")
         for name in positive + ("gamma", "gamma_rot", "rate_slow"):
             v = getattr(self, name)
             if v is None and name not in positive:
