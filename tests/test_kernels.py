@@ -125,6 +125,7 @@ def test_threaded_force_loop_gives_the_serial_bits(frictional_packing, mu):
     import numba
 
     from fricjam.core.forces import (
+        N_BUFFER,
         NO_STRAIN,
         Gather,
         GrainLoads,
@@ -149,8 +150,8 @@ def test_threaded_force_loop_gives_the_serial_bits(frictional_packing, mu):
             out = contact_forces(e.pos, e.radii, e.cell, e.cell_inv, pairs, k, moved, law,
                                  e.inv_ci, loads, np.zeros((0, 13)))
         else:
-            gather = Gather(np.zeros(n + 1, dtype=np.int64), np.zeros(2 * k, dtype=np.int64),
-                            np.zeros((k, 6)))
+            gather = Gather(np.zeros(n + 1, dtype=np.int64), np.zeros(n + 1, dtype=np.int64),
+                            np.zeros(k, dtype=np.int64), np.zeros((k, N_BUFFER)))
             incidence(n, pairs, k, gather)
             saved = numba.get_num_threads()
             numba.set_num_threads(2)

@@ -7,10 +7,15 @@ increments of the last step.  Two loops use them:
 * :func:`contact_forces`, serial: scatters each pair's force into both grains, in pair order, and
   optionally records per-contact data (the packing's contact table, the tests);
 * :func:`contact_forces_threaded`: one parallel pass over pairs writes each pair's contribution,
-  then one parallel pass over grains gathers them through the incidence list of
-  :func:`incidence`, *in pair order*.  Every grain therefore adds the same numbers in the same
-  order as the serial scatter, and the virial is summed serially over pairs: the two loops give
-  bit-identical forces, torques, stiffnesses and virials, for any number of threads.
+  then one parallel pass over grains gathers them *in pair order*.  The list is sorted by
+  (i, j), so the pairs in which grain g is the second grain (i < g) all come before those in
+  which it is the first: the gather adds the former through the incidence list of
+  :func:`incidence` (ascending), then the latter, which are the contiguous rows
+  ``first[g]:first[g + 1]``.  Every grain therefore adds the same numbers in the same order as
+  the serial scatter, and the virial is summed serially over pairs: the two loops give
+  bit-identical forces, torques, stiffnesses and virials, for any number of threads.  (An open
+  pair contributes zeros, so the gather does not branch on it: from a sum that starts at +0.0,
+  adding +-0.0 changes no bit.)
 
 The loops take their arrays in named bundles: the pair list with its history
 (:class:`PairList`), the motion since the last evaluation (:class:`Increments`), the per-grain
@@ -31,9 +36,10 @@ from .contact import H_A, H_FT, H_XI, hertz, hertz_energy, lever_arms, tangentia
 (R_DELTA, R_FN, R_FT, R_KN, R_KT, R_NX, R_NY, R_R, R_LI, R_LJ, R_LAM_I, R_LAM_J,
  R_SLIDE) = range(13)
 N_RECORD = 13
-# columns of the per-pair contributions of the threaded loop (R_KS < 0 marks an open pair)
-B_FX, B_FY, B_TI, B_TJ, B_KS, B_VIR = range(6)
-N_BUFFER = 6
+# columns of the per-pair contributions of the threaded loop (all zero for an open pair, but for
+# B_TOUCH: 1 for a contact)
+B_FX, B_FY, B_TI, B_TJ, B_KS, B_VIR, B_TOUCH = range(7)
+N_BUFFER = 7
 #: the ``affine`` increment of :class:`Increments` when the cell does not deform (read-only by
 #: convention: a read-only flag would make numba compile a second specialization)
 NO_STRAIN = np.zeros((2, 2))
@@ -74,8 +80,9 @@ class GrainLoads(NamedTuple):
 class Gather(NamedTuple):
     """The incidence list of the threaded loop (:func:`incidence`) and its scratch."""
 
-    offsets: np.ndarray  # int64, (N + 1,): grain g's pairs are entries[offsets[g]:offsets[g + 1]]
-    entries: np.ndarray  # int64, (>= 2 n_pairs,): pair indices, ascending within each grain
+    first: np.ndarray  # int64, (N + 1,): the pairs (g, j) are rows first[g]:first[g + 1]
+    offsets: np.ndarray  # int64, (N + 1,): the pairs (i, g) are entries[offsets[g]:offsets[g + 1]]
+    entries: np.ndarray  # int64, (>= n_pairs,): pair indices, ascending within each grain
     buf: np.ndarray  # (>= n_pairs, N_BUFFER): per-pair contributions
 
 
@@ -238,31 +245,32 @@ def contact_forces(pos, radii, h, hinv, pairs, n_pairs, moved, law, inv_ci, load
 
 @njit
 def incidence(n, pairs, n_pairs, gather):
-    """The pairs of every grain, in pair order (CSR), for the threaded gather.
+    """Where each grain's pairs are, for the threaded gather (two CSR indices of a sorted list).
 
     Parameters
     ----------
     n : int
         Number of grains.
     pairs : PairList
-        Pair list (first ``n_pairs`` rows used).
+        Pair list sorted by (i, j) (first ``n_pairs`` rows used).
     n_pairs : int
     gather : Gather
-        Output ``offsets`` and ``entries``: grain g's pairs are
-        ``entries[offsets[g]:offsets[g + 1]]``, ascending.
+        Output ``first``, ``offsets`` and ``entries``: the pairs (g, j) are the rows
+        ``first[g]:first[g + 1]``, the pairs (i, g) are ``entries[offsets[g]:offsets[g + 1]]``,
+        ascending.
     """
     pi, pj = pairs.i, pairs.j
-    offsets, entries = gather.offsets, gather.entries
+    first, offsets, entries = gather.first, gather.offsets, gather.entries
+    first[:] = 0
     offsets[:] = 0
     for p in range(n_pairs):
-        offsets[pi[p] + 1] += 1
+        first[pi[p] + 1] += 1
         offsets[pj[p] + 1] += 1
     for g in range(n):
+        first[g + 1] += first[g]
         offsets[g + 1] += offsets[g]
     fill = offsets[:n].copy()
     for p in range(n_pairs):
-        entries[fill[pi[p]]] = p
-        fill[pi[p]] += 1
         entries[fill[pj[p]]] = p
         fill[pj[p]] += 1
 
@@ -277,19 +285,20 @@ def contact_forces_threaded(pos, radii, h, hinv, pairs, n_pairs, moved, law, inv
     # the parallel loops take their output arrays one by one: numba 0.68's parallel code loses
     # writes to arrays unpacked from a tuple argument (here: every stiffness sum)
     return _threaded_loops(pos, radii, h, hinv, pairs.i, pairs.j, pairs.hist, n_pairs, moved, law,
-                           inv_ci, loads.force, loads.torque, loads.stiff, gather.offsets,
-                           gather.entries, gather.buf)
+                           inv_ci, loads.force, loads.torque, loads.stiff, gather.first,
+                           gather.offsets, gather.entries, gather.buf)
 
 
 @njit_parallel
 def _threaded_loops(pos, radii, h, hinv, pi, pj, hist, n_pairs, moved, law, inv_ci, force, torque,
-                    stiff, offsets, entries, buf):
+                    stiff, first, offsets, entries, buf):
     pairs = PairList(pi, pj, hist)
     for p in prange(n_pairs):
         dx, dy, r2, rsum = separation(p, pos, radii, h, hinv, pairs)
         if r2 >= rsum * rsum:
             open_pair(p, pairs.hist)
-            buf[p, B_KS] = -1.0
+            for c in range(N_BUFFER):
+                buf[p, c] = 0.0
             continue
         (delta, f_n, f_t, k_n, k_t, nx, ny, r, l_i, l_j, lam_i, lam_j,
          sliding) = pair_contact(p, dx, dy, r2, rsum, radii, pairs, moved, law)
@@ -299,36 +308,33 @@ def _threaded_loops(pos, radii, h, hinv, pi, pj, hist, n_pairs, moved, law, inv_
         buf[p, B_TJ] = l_j * f_t
         buf[p, B_KS] = k_n + k_t * inv_ci
         buf[p, B_VIR] = f_n * r
+        buf[p, B_TOUCH] = 1.0
     for g in prange(force.shape[0]):
         fx = 0.0
         fy = 0.0
         tq = 0.0
         ks = 0.0
-        for e in range(offsets[g], offsets[g + 1]):
+        for e in range(offsets[g], offsets[g + 1]):  # pairs (i, g), i < g: first in pair order
             p = entries[e]
-            if buf[p, B_KS] < 0.0:
-                continue
-            if pi[p] == g:
-                fx -= buf[p, B_FX]
-                fy -= buf[p, B_FY]
-                tq -= buf[p, B_TI]
-            else:
-                fx += buf[p, B_FX]
-                fy += buf[p, B_FY]
-                tq -= buf[p, B_TJ]
+            fx += buf[p, B_FX]
+            fy += buf[p, B_FY]
+            tq -= buf[p, B_TJ]
+            ks += buf[p, B_KS]
+        for p in range(first[g], first[g + 1]):  # pairs (g, j), g < j: contiguous rows
+            fx -= buf[p, B_FX]
+            fy -= buf[p, B_FY]
+            tq -= buf[p, B_TI]
             ks += buf[p, B_KS]
         force[g, 0] = fx
         force[g, 1] = fy
         torque[g] = tq
         stiff[g] = ks
     virial = 0.0
-    n_contacts = 0
+    touching = 0.0
     for p in range(n_pairs):  # serial, in pair order, as the scatter loop sums it
-        if buf[p, B_KS] < 0.0:  # the gather's test: a NaN counts as a contact in both
-            continue
         virial += buf[p, B_VIR]
-        n_contacts += 1
-    return virial, n_contacts
+        touching += buf[p, B_TOUCH]
+    return virial, int(touching)
 
 
 @njit

@@ -165,8 +165,9 @@ class Engine:
         self.shist = np.zeros((capacity, N_HISTORY))
         self.table = np.zeros((0, N_RECORD))  # the stepper never records (contacts() does)
         threaded = self.threads > 1
+        self.first = np.zeros(len(self.r0) + 1 if threaded else 1, dtype=np.int64)
         self.offsets = np.zeros(len(self.r0) + 1 if threaded else 1, dtype=np.int64)
-        self.entries = np.zeros(2 * capacity if threaded else 1, dtype=np.int64)
+        self.entries = np.zeros(capacity if threaded else 1, dtype=np.int64)
         self.buf = np.zeros((capacity if threaded else 1, N_BUFFER))
 
     def _build(self):
@@ -198,7 +199,7 @@ class Engine:
     @property
     def gather(self):
         """The threaded force loop's incidence list (:class:`fricjam.core.forces.Gather`)."""
-        return Gather(self.offsets, self.entries, self.buf)
+        return Gather(self.first, self.offsets, self.entries, self.buf)
 
     @property
     def loads(self):

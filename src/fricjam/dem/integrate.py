@@ -73,7 +73,7 @@ from ..core.forces import (
     contact_forces_threaded,
     incidence,
 )
-from .neighbors import OK, OVERFLOW, build_pairs, remap_history
+from .neighbors import OK, OVERFLOW, build_pairs, build_pairs_threaded, remap_history
 
 # indices into the scalar state array
 (S_SCALE, S_SCALE_BUILD, S_DT, S_PRESSURE, S_RATE, S_FIRE_DT, S_FIRE_ALPHA, S_FIRE_NPOS,
@@ -148,8 +148,7 @@ def _inverse_mass_scale(s, mass_exp):
     return 1.0 / (s * s * s) if mass_exp == 3.0 else 1.0 / (s * s)
 
 
-@njit
-def rebuild(st, h, hinv, skin, n_pairs):
+def _rebuild_py(st, h, hinv, skin, n_pairs):
     """Rebuild the pair list into the scratch arrays, carry history over, copy back (positions
     are wrapped into the cell first).  Returns ``(count, status)``; on :data:`OVERFLOW` the list
     is unchanged and the pair arrays must hold ``count`` rows."""
@@ -166,10 +165,15 @@ def rebuild(st, h, hinv, skin, n_pairs):
     return count, OK
 
 
+rebuild = njit(_rebuild_py)
+_rebuild_threads = njit(variant(_rebuild_py, "_rebuild_threads", build_pairs=build_pairs_threaded))
+
+
 @njit
 def rebuild_threaded(st, h, hinv, skin, n_pairs):
-    """:func:`rebuild`, plus the incidence list of the threaded force loop."""
-    count, status = rebuild(st, h, hinv, skin, n_pairs)
+    """:func:`rebuild` with the threaded search, plus the incidence list of the threaded force
+    loop."""
+    count, status = _rebuild_threads(st, h, hinv, skin, n_pairs)
     if status == OK:
         incidence(st.pos.shape[0], st.pairs, count, st.gather)
     return count, status

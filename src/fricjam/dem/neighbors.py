@@ -10,8 +10,9 @@ all-pairs search, which is exact for any cell.
 """
 
 import numpy as np
+from numba import prange
 
-from .._jit import njit
+from .._jit import njit, njit_parallel, variant
 from ..core.box import min_image
 
 #: build status codes
@@ -54,8 +55,57 @@ def _try_pair(pos, radii, h, hinv, skin, i, j, pi, pj, count):
     return count
 
 
-@njit
-def build_pairs(pos, radii, h, hinv, skin, pi, pj):
+def _partners_py(pos, radii, h, hinv, skin, cell, n0, n1, start, members, near, slots, counts):
+    """Every grain's partners j > i closer than R_i + R_j + skin, ascending, in
+    ``slots[i, :counts[i]]`` (only counted beyond the width of ``slots``).
+
+    The grains of cell k are ``members[start[k]:start[k + 1]]`` and ``near`` holds their
+    positions in that order, so the search reads them contiguously.
+    """
+    width = slots.shape[1]
+    for i in prange(pos.shape[0]):
+        c0 = cell[i] // n1
+        c1 = cell[i] % n1
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        count = 0
+        for d0 in range(-1, 2):
+            for d1 in range(-1, 2):
+                k = ((c0 + d0) % n0) * n1 + (c1 + d1) % n1
+                for m in range(start[k], start[k + 1]):
+                    j = members[m]
+                    if j <= i:
+                        continue
+                    dx, dy = min_image(near[m, 0] - xi, near[m, 1] - yi, h, hinv)
+                    rc = radii[i] + radii[j] + skin
+                    if dx * dx + dy * dy < rc * rc:
+                        if count < width:  # insertion in order: a handful of partners
+                            b = count - 1
+                            while b >= 0 and slots[i, b] > j:
+                                slots[i, b + 1] = slots[i, b]
+                                b -= 1
+                            slots[i, b + 1] = j
+                        count += 1
+        counts[i] = count
+
+
+def _fill_py(slots, first, pi, pj):
+    """Copy every grain's partners into the half list at its rows ``first[i]:first[i + 1]``."""
+    for i in prange(slots.shape[0]):
+        for a in range(first[i + 1] - first[i]):
+            pi[first[i] + a] = i
+            pj[first[i] + a] = slots[i, a]
+
+
+_partners, _fill = njit(_partners_py), njit(_fill_py)
+_partners_threaded, _fill_threaded = (njit_parallel(variant(f, f.__name__[:-3] + "_threaded"))
+                                      for f in (_partners_py, _fill_py))
+
+#: partners per grain the search keeps room for at first (more: it searches again, wider)
+SLOTS = 16
+
+
+def _build_pairs_py(pos, radii, h, hinv, skin, pi, pj):
     """Fill ``pi, pj`` with the sorted half list of pairs closer than R_i + R_j + skin.
 
     Parameters
@@ -90,33 +140,45 @@ def build_pairs(pos, radii, h, hinv, skin, pi, pj):
             for j in range(i + 1, n):
                 count = _try_pair(pos, radii, h, hinv, skin, i, j, pi, pj, count)
         return count, OK if count <= cap else OVERFLOW
+    # the grains sorted by cell (a stable counting sort: ascending within each cell)
     ncell = n0 * n1
-    head = np.full(ncell, -1, dtype=np.int64)
-    nxt = np.empty(n, dtype=np.int64)
-    for i in range(n - 1, -1, -1):  # reverse insertion keeps each cell's chain in ascending order
-        nxt[i] = head[cell[i]]
-        head[cell[i]] = i
+    start = np.zeros(ncell + 1, dtype=np.int64)
     for i in range(n):
-        c0 = cell[i] // n1
-        c1 = cell[i] % n1
-        start = count
-        for d0 in range(-1, 2):
-            for d1 in range(-1, 2):
-                k = ((c0 + d0) % n0) * n1 + (c1 + d1) % n1
-                j = head[k]
-                while j >= 0:
-                    if j > i:
-                        count = _try_pair(pos, radii, h, hinv, skin, i, j, pi, pj, count)
-                    j = nxt[j]
-        if count <= cap:  # insertion sort of i's partners (a handful) for a sorted list
-            for a in range(start + 1, count):
-                v = pj[a]
-                b = a - 1
-                while b >= start and pj[b] > v:
-                    pj[b + 1] = pj[b]
-                    b -= 1
-                pj[b + 1] = v
-    return count, OK if count <= cap else OVERFLOW
+        start[cell[i] + 1] += 1
+    for k in range(ncell):
+        start[k + 1] += start[k]
+    fill = start[:ncell].copy()
+    members = np.empty(n, dtype=np.int64)
+    near = np.empty((n, 2))
+    for i in range(n):
+        m = fill[cell[i]]
+        members[m] = i
+        near[m, 0] = pos[i, 0]
+        near[m, 1] = pos[i, 1]
+        fill[cell[i]] += 1
+    counts = np.empty(n, dtype=np.int64)
+    width = SLOTS
+    while True:
+        slots = np.empty((n, width), dtype=np.int64)
+        _partners(pos, radii, h, hinv, skin, cell, n0, n1, start, members, near, slots, counts)
+        most = counts.max() if n > 0 else 0
+        if most <= width:
+            break
+        width = most
+    first = np.empty(n + 1, dtype=np.int64)  # grain i's pairs will be rows first[i]:first[i + 1]
+    first[0] = 0
+    for i in range(n):
+        first[i + 1] = first[i] + counts[i]
+    count = first[n]
+    if count > cap:
+        return count, OVERFLOW
+    _fill(slots, first, pi, pj)
+    return count, OK
+
+
+build_pairs = njit(_build_pairs_py)
+build_pairs_threaded = njit(variant(_build_pairs_py, "build_pairs_threaded",
+                                    _partners=_partners_threaded, _fill=_fill_threaded))
 
 
 @njit
