@@ -8,30 +8,41 @@ steps, 20000 steps of relaxation, then timed runs at dt = 0.1 with drag 0.05, on
 (LAMMPS additionally evaluates a viscoelastic normal dashpot; fricjam uses background drag only.)
 
     python benchmarks/bench_static.py --n 1000 --steps 20000 --repeat 5 [--json FILE]
+
+With several thread counts (``--threads 1 2``) every round times each of them in turn on the same
+prepared state, so that a VM whose second vCPU comes and goes is seen by both alike;
+``--state FILE`` keeps the prepared state (an engine snapshot) for the next call.
 """
 
 import argparse
 import json
 import math
 import os
+import pickle
 import sys
 import time
 
 
 def _threads_from_argv():
-    """--threads T, read before numba starts (it fixes its thread count at import)."""
+    """The largest of --threads T [T ...], read before numba starts (it fixes its thread count at
+    import)."""
     argv = sys.argv[1:]
+    counts = []
     for k, a in enumerate(argv):
-        if a == "--threads" and k + 1 < len(argv):
-            return argv[k + 1]
         if a.startswith("--threads="):
-            return a.split("=", 1)[1]
-    return "1"
+            counts.append(int(a.split("=", 1)[1]))
+        elif a == "--threads":
+            for b in argv[k + 1:]:
+                if b.startswith("-"):
+                    break
+                counts.append(int(b))
+    return str(max(counts, default=1))
 
 
 os.environ.setdefault("NUMBA_NUM_THREADS", _threads_from_argv())
 
 import fricjam  # noqa: E402
+from fricjam.dem.engine import Engine  # noqa: E402
 from fricjam.dem.integrate import MODE_MD, Control  # noqa: E402
 from fricjam.dem.prepare import random_start
 from fricjam.dem.settings import Protocol
@@ -61,38 +72,63 @@ def prepare_static(n, seed, phi=0.85, dt=0.1, gamma=0.05, threads=1):
     return e
 
 
+def prepared(a):
+    """The static state (an engine on one thread), from ``a.state`` if it holds one of this N and
+    seed, else prepared (and stored there); and the seconds its preparation took."""
+    if a.state and os.path.exists(a.state):
+        with open(a.state, "rb") as f:
+            saved = pickle.load(f)
+        if (saved["n"], saved["seed"]) == (a.n, a.seed):
+            return saved["snapshot"], saved["prep_wall"]
+    t0 = time.perf_counter()
+    e = prepare_static(a.n, a.seed, threads=max(a.threads))
+    prep = time.perf_counter() - t0
+    snap = e.snapshot()
+    if a.state:
+        with open(a.state + ".tmp", "wb") as f:
+            pickle.dump({"n": a.n, "seed": a.seed, "snapshot": snap, "prep_wall": prep}, f)
+        os.replace(a.state + ".tmp", a.state)
+    return snap, prep
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=1000)
     ap.add_argument("--steps", type=int, default=20000)
-    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=5, help="rounds (each thread count once per round)")
     ap.add_argument("--seed", type=int, default=12345)
-    ap.add_argument("--threads", type=int, default=1, help="threads of the stepper (default 1)")
+    ap.add_argument("--threads", type=int, nargs="+", default=[1],
+                    help="thread counts of the stepper, timed in turn (default 1)")
+    ap.add_argument("--state", help="file that keeps the prepared state between calls")
     ap.add_argument("--json", help="append one JSON line per run to this file")
     a = ap.parse_args()
-    t0 = time.perf_counter()
-    e = prepare_static(a.n, a.seed, threads=a.threads)
-    prep = time.perf_counter() - t0
-    ctl = control(e, 0.1, 0.05)
-    e.run(10, ctl)  # compiled and warm
+    snap, prep = prepared(a)
+    law = fricjam.ContactLaw(mu=0.5)
+    engines = {t: Engine.from_snapshot(snap, law, threads=t) for t in a.threads}
+    ctl = control(engines[a.threads[0]], 0.1, 0.05)
+    for e in engines.values():
+        e.run(10, ctl)  # compiled and warm
     for k in range(a.repeat):
-        builds = e.n_builds
-        t = time.perf_counter()
-        e.run(a.steps, ctl)
-        wall = time.perf_counter() - t
-        c = e.contacts()
-        row = {"engine": "fricjam", "benchmark": "static", "N": a.n, "steps": a.steps, "wall": wall,
-               "particle_steps_per_s": a.n * a.steps / wall, "steps_per_s": a.steps / wall,
-               "z": 2 * len(c.f_n) / a.n, "p": e.pressure, "phi": e.packing_fraction(),
-               "pairs": e.n_pairs, "neigh_builds": e.n_builds - builds, "run_index": k,
-               "prep_wall": prep, "mu": 0.5, "dt": 0.1, "seed": a.seed, "threads": a.threads,
-               "version": fricjam.__version__}
-        print(f"N={a.n} threads={a.threads} steps={a.steps} wall={wall:.3f} s particle-steps/s={row['particle_steps_per_s']:.3g} "
-              f"z={row['z']:.3f} p={row['p']:.4e} pairs={e.n_pairs} neigh_builds={row['neigh_builds']}",
-              file=sys.stderr)
-        if a.json:
-            with open(a.json, "a") as f:
-                f.write(json.dumps(row) + "\n")
+        for threads, e in engines.items():
+            builds = e.n_builds
+            t = time.perf_counter()
+            e.run(a.steps, ctl)
+            wall = time.perf_counter() - t
+            c = e.contacts()
+            row = {"engine": "fricjam", "benchmark": "static", "N": a.n, "steps": a.steps,
+                   "wall": wall, "particle_steps_per_s": a.n * a.steps / wall,
+                   "steps_per_s": a.steps / wall, "z": 2 * len(c.f_n) / a.n, "p": e.pressure,
+                   "phi": e.packing_fraction(), "pairs": e.n_pairs,
+                   "neigh_builds": e.n_builds - builds, "run_index": k, "prep_wall": prep,
+                   "mu": 0.5, "dt": 0.1, "seed": a.seed, "threads": threads,
+                   "version": fricjam.__version__}
+            print(f"N={a.n} threads={threads} steps={a.steps} wall={wall:.3f} s "
+                  f"particle-steps/s={row['particle_steps_per_s']:.3g} z={row['z']:.3f} "
+                  f"p={row['p']:.4e} pairs={e.n_pairs} neigh_builds={row['neigh_builds']}",
+                  file=sys.stderr)
+            if a.json:
+                with open(a.json, "a") as f:
+                    f.write(json.dumps(row) + "\n")
 
 
 if __name__ == "__main__":
