@@ -14,6 +14,7 @@ from helpers import control
 import fricjam
 from fricjam.core import box
 from fricjam.dem.engine import Engine, NonFiniteError
+from fricjam.dem.threads import thread_count
 
 SRC = Path(fricjam.__file__).resolve().parent
 
@@ -112,6 +113,46 @@ def test_kernel_cache_sees_edits_of_the_contact_law(tmp_path):
     assert virial() == pytest.approx(2 * before, rel=1e-14)
 
 
+THREADED_START = textwrap.dedent("""
+    import sys
+    import numpy as np
+    import fricjam
+    from fricjam.dem.engine import Engine
+    from fricjam.dem.neighbors import build_pairs_threaded
+    from fricjam.dem.threads import thread_count
+    rng = np.random.default_rng(1)
+    n, side = 600, 22.0
+    pos, radii, cell = rng.uniform(0, side, (n, 2)), rng.uniform(0.4, 0.6, n), np.eye(2) * side
+    if sys.argv[1] == "search":
+        pi, pj = np.empty(20 * n, dtype=np.int64), np.empty(20 * n, dtype=np.int64)
+        with thread_count(2):
+            build_pairs_threaded(pos, radii, cell, np.linalg.inv(cell), 0.3, pi, pj)
+    else:
+        print(Engine(pos, radii, cell, fricjam.ContactLaw(mu=0.5), skin=0.3, threads=2).n_pairs)
+""")
+
+
+def test_threaded_kernels_compiled_over_several_processes_run_from_the_cache(tmp_path):
+    """A threaded kernel compiled in a process that loaded its parallel callee from the disk cache
+    is cached without numba's thread-pool start-up; the next process must still run it (it
+    crashed on its first call, the neighbour search of a new threaded engine, before the engine
+    started the pool itself)."""
+    from fricjam.dem.neighbors import neighbor_pairs
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": "", "NUMBA_NUM_THREADS": "2",
+           "FRICJAM_NUMBA_CACHE_DIR": str(tmp_path / "cache"), "FRICJAM_NUMBA_CACHE": "1"}
+    counts = []
+    for stage in ("search", "engine", "engine"):  # compiled, compiled on a cached callee, loaded
+        run = subprocess.run([sys.executable, "-c", THREADED_START, stage], env=env,
+                             capture_output=True, text=True, cwd=tmp_path, timeout=300)
+        assert run.returncode == 0, f"{stage}: return code {run.returncode}\n{run.stderr[-2000:]}"
+        counts.append(run.stdout.strip())
+    rng = np.random.default_rng(1)
+    pos, radii = rng.uniform(0, 22.0, (600, 2)), rng.uniform(0.4, 0.6, 600)
+    want = len(neighbor_pairs(pos, radii, np.eye(2) * 22.0, skin=0.3 * 2 * radii.mean()))
+    assert counts == ["", str(want), str(want)]
+
+
 needs_two_threads = pytest.mark.skipif(
     __import__("numba").config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
 
@@ -122,8 +163,6 @@ def test_threaded_force_loop_gives_the_serial_bits(frictional_packing, mu):
     """One evaluation with random increments: the threaded loop writes every output of the serial
     one (forces, torques, stiffness sums, the advanced history, virial, count) bit for bit.  (numba
     0.68 dropped the stiffness writes when the parallel loop took its arrays in a tuple.)"""
-    import numba
-
     from fricjam.core.forces import (
         N_BUFFER,
         NO_STRAIN,
@@ -153,13 +192,9 @@ def test_threaded_force_loop_gives_the_serial_bits(frictional_packing, mu):
             gather = Gather(np.zeros(n + 1, dtype=np.int64), np.zeros(n + 1, dtype=np.int64),
                             np.zeros(k, dtype=np.int64), np.zeros((k, N_BUFFER)))
             incidence(n, pairs, k, gather)
-            saved = numba.get_num_threads()
-            numba.set_num_threads(2)
-            try:
+            with thread_count(2):
                 out = contact_forces_threaded(e.pos, e.radii, e.cell, e.cell_inv, pairs, k, moved,
                                               law, e.inv_ci, loads, gather)
-            finally:
-                numba.set_num_threads(saved)
         runs.append((out, loads, pairs.hist))
     (v1, c1), loads1, hist1 = runs[0]
     (v2, c2), loads2, hist2 = runs[1]

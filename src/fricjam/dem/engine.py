@@ -7,7 +7,6 @@ Radii are ``scale * radii0``: the radius-inflation protocol changes the scale on
 
 import math
 
-import numba
 import numpy as np
 
 from ..core import box as _box
@@ -53,7 +52,12 @@ from .integrate import (
     rebuild_threaded,
 )
 from .neighbors import OVERFLOW, remap_history
-from .threads import THREADED_MIN_N, check_threads, default_threads  # noqa: F401 (re-exported)
+from .threads import (  # noqa: F401 (THREADED_MIN_N re-exported)
+    THREADED_MIN_N,
+    check_threads,
+    default_threads,
+    thread_count,
+)
 
 
 class NonFiniteError(FloatingPointError):
@@ -174,11 +178,12 @@ class Engine:
         """Wrap the positions and rebuild the Verlet list with the stepper's own rebuild, growing
         the pair arrays until it fits."""
         build = rebuild_threaded if self.threads > 1 else rebuild
-        while True:
-            count, status = build(self.state, self.cell, self.cell_inv, self.skin, self.n_pairs)
-            if status != OVERFLOW:
-                break
-            self._allocate(int(count * 1.25) + 64)
+        with thread_count(self.threads):
+            while True:
+                count, status = build(self.state, self.cell, self.cell_inv, self.skin, self.n_pairs)
+                if status != OVERFLOW:
+                    break
+                self._allocate(int(count * 1.25) + 64)
         self.sc[S_NPAIRS] = count
         self.sc[S_SCALE_BUILD] = self.sc[S_SCALE]
         self.sc[S_BUILDS] += 1
@@ -299,9 +304,7 @@ class Engine:
         law = self.law.params()
         remaining = int(n_steps)
         kernel = advance if self.threads == 1 else advance_threaded
-        saved = numba.get_num_threads()
-        numba.set_num_threads(self.threads)
-        try:
+        with thread_count(self.threads):
             while remaining > 0:
                 start = self.sc[S_STEPS]
                 p_norm = 1.0 / (2.0 * self.area * self.law.e_eff * 2.0 * self.r0.mean())
@@ -312,8 +315,6 @@ class Engine:
                     self._allocate(int(self.sc[S_NEEDED] * 1.25) + 64)
                 elif status == NONFINITE:
                     raise NonFiniteError(self.steps)
-        finally:
-            numba.set_num_threads(saved)
 
     def _init_dt(self, control):
         rate = max(self.sc[S_RATE], control.rate_floor)

@@ -6,7 +6,10 @@ tangential history of every surviving pair over a rebuild by one merge of two so
 
 The build bins particles into a cell grid in fractional coordinates (cells at least as wide as the
 largest cutoff), so it is O(N); grids with fewer than 3 cells along an axis fall back to the
-all-pairs search, which is exact for any cell.
+all-pairs search, which is exact for any cell.  The grains are counting-sorted by cell, so that the
+search over the 3 x 3 neighbouring cells reads their positions contiguously; each grain's partners
+j > i are found independently of the others and kept in ascending order, which is why the search
+can run threaded by grain (:data:`build_pairs_threaded`) and still give the same list, row for row.
 """
 
 import numpy as np

@@ -5,6 +5,7 @@ The threaded stepper gives the same bits as the serial one for any thread count
 """
 
 import os
+from contextlib import contextmanager
 
 import numba
 import numpy as np
@@ -34,3 +35,21 @@ def check_threads(threads):
         raise ValueError(f"threads={threads} exceeds numba's {numba.config.NUMBA_NUM_THREADS} "
                          "threads (NUMBA_NUM_THREADS)")
     return int(threads)
+
+
+@contextmanager
+def thread_count(threads):
+    """Inside the block numba's parallel loops run on ``threads`` threads (restored after).
+
+    Every call of a threaded kernel goes through this, because it also starts numba's thread
+    pool: numba 0.68 starts the pool when it loads a cached kernel that records the need, but a
+    kernel whose parallel loops sit in a callee loaded from the disk cache (compiled by an earlier
+    process) does not record it (the callee's start-up hook, ``reload_init``, is not kept when
+    the cached library is linked in), and a call into a pool never started crashes the process.
+    """
+    saved = numba.get_num_threads()  # starts the pool
+    numba.set_num_threads(threads)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(saved)
