@@ -204,6 +204,27 @@ def test_threaded_force_loop_gives_the_serial_bits(frictional_packing, mu):
 
 
 @needs_two_threads
+def test_threaded_steps_give_the_serial_bits():
+    """Inflation by damped dynamics, then FIRE (its sums fused into the threaded kick), N = 700
+    (three blocks of grains): the threaded engine's whole state equals the serial one's."""
+    from fricjam.dem.integrate import MODE_FIRE, MODE_MD
+    from fricjam.dem.prepare import random_start
+    from fricjam.dem.protocol import _control
+    from fricjam.dem.settings import Protocol
+
+    pr, law = Protocol(), fricjam.ContactLaw(mu=0.5)
+    snap = random_start(700, law, pr, 3).snapshot()
+    engines = [Engine.from_snapshot(snap, law, threads=t) for t in (1, 2)]
+    for mode, inflate, steps in ((MODE_MD, True, 6000), (MODE_FIRE, False, 500)):
+        for e in engines:
+            e.run(steps, _control(e, pr, 1e-2, law, mode, inflate))
+        one, two = (e.snapshot() for e in engines)
+        assert engines[0].pressure > 1e-3  # jammed: forces, torques and FIRE at work
+        for name in one:
+            assert np.array_equal(one[name], two[name]), name
+
+
+@needs_two_threads
 @pytest.mark.parametrize("mu", [0.0, 0.5])
 def test_packings_do_not_depend_on_the_thread_count(mu):
     """The threaded stepper (pair pass + gather in pair order, blocked sums) gives the serial

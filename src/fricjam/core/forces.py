@@ -15,7 +15,9 @@ increments of the last step.  Two loops use them:
   the serial scatter, and the virial is summed serially over pairs: the two loops give
   bit-identical forces, torques, stiffnesses and virials, for any number of threads.  (An open
   pair contributes zeros, so the gather does not branch on it: from a sum that starts at +0.0,
-  adding +-0.0 changes no bit.)
+  adding +-0.0 changes no bit.)  Its parts, :func:`pair_pass`, :func:`gather_grain` and
+  :func:`pair_totals`, are also what the threaded time stepper calls, with the gather and the
+  velocity kick of each block of grains in one parallel region (:mod:`fricjam.dem.integrate`).
 
 The loops take their arrays in named bundles: the pair list with its history
 (:class:`PairList`), the motion since the last evaluation (:class:`Increments`), the per-grain
@@ -282,16 +284,19 @@ def contact_forces_threaded(pos, radii, h, hinv, pairs, n_pairs, moved, law, inv
     ``gather`` holds the incidence list of the current pairs (:func:`incidence`) and the scratch
     of the per-pair contributions.  Returns ``(virial, n_contacts)``.
     """
-    # the parallel loops take their output arrays one by one: numba 0.68's parallel code loses
-    # writes to arrays unpacked from a tuple argument (here: every stiffness sum)
-    return _threaded_loops(pos, radii, h, hinv, pairs.i, pairs.j, pairs.hist, n_pairs, moved, law,
-                           inv_ci, loads.force, loads.torque, loads.stiff, gather.first,
-                           gather.offsets, gather.entries, gather.buf)
+    # the parallel loops take their arrays one by one: numba 0.68's parallel code loses writes to
+    # arrays unpacked from a tuple argument (here: every stiffness sum)
+    pair_pass(pos, radii, h, hinv, pairs.i, pairs.j, pairs.hist, n_pairs, moved, law, inv_ci,
+              gather.buf)
+    _gather_loads(loads.force, loads.torque, loads.stiff, gather.first, gather.offsets,
+                  gather.entries, gather.buf)
+    return pair_totals(gather.buf, n_pairs)
 
 
 @njit_parallel
-def _threaded_loops(pos, radii, h, hinv, pi, pj, hist, n_pairs, moved, law, inv_ci, force, torque,
-                    stiff, first, offsets, entries, buf):
+def pair_pass(pos, radii, h, hinv, pi, pj, hist, n_pairs, moved, law, inv_ci, buf):
+    """The threaded loop's first pass: each pair's contribution into ``buf`` (zeros if open),
+    its history advanced."""
     pairs = PairList(pi, pj, hist)
     for p in prange(n_pairs):
         dx, dy, r2, rsum = separation(p, pos, radii, h, hinv, pairs)
@@ -309,29 +314,46 @@ def _threaded_loops(pos, radii, h, hinv, pi, pj, hist, n_pairs, moved, law, inv_
         buf[p, B_KS] = k_n + k_t * inv_ci
         buf[p, B_VIR] = f_n * r
         buf[p, B_TOUCH] = 1.0
+
+
+@njit(inline="always")
+def gather_grain(g, force, torque, stiff, first, offsets, entries, buf):
+    """The threaded loop's second pass for grain ``g``: its net force, torque and stiffness sum
+    from ``buf``, added in pair order."""
+    fx = 0.0
+    fy = 0.0
+    tq = 0.0
+    ks = 0.0
+    for e in range(offsets[g], offsets[g + 1]):  # pairs (i, g), i < g: first in pair order
+        p = entries[e]
+        fx += buf[p, B_FX]
+        fy += buf[p, B_FY]
+        tq -= buf[p, B_TJ]
+        ks += buf[p, B_KS]
+    for p in range(first[g], first[g + 1]):  # pairs (g, j), g < j: contiguous rows
+        fx -= buf[p, B_FX]
+        fy -= buf[p, B_FY]
+        tq -= buf[p, B_TI]
+        ks += buf[p, B_KS]
+    force[g, 0] = fx
+    force[g, 1] = fy
+    torque[g] = tq
+    stiff[g] = ks
+
+
+@njit_parallel
+def _gather_loads(force, torque, stiff, first, offsets, entries, buf):
     for g in prange(force.shape[0]):
-        fx = 0.0
-        fy = 0.0
-        tq = 0.0
-        ks = 0.0
-        for e in range(offsets[g], offsets[g + 1]):  # pairs (i, g), i < g: first in pair order
-            p = entries[e]
-            fx += buf[p, B_FX]
-            fy += buf[p, B_FY]
-            tq -= buf[p, B_TJ]
-            ks += buf[p, B_KS]
-        for p in range(first[g], first[g + 1]):  # pairs (g, j), g < j: contiguous rows
-            fx -= buf[p, B_FX]
-            fy -= buf[p, B_FY]
-            tq -= buf[p, B_TI]
-            ks += buf[p, B_KS]
-        force[g, 0] = fx
-        force[g, 1] = fy
-        torque[g] = tq
-        stiff[g] = ks
+        gather_grain(g, force, torque, stiff, first, offsets, entries, buf)
+
+
+@njit
+def pair_totals(buf, n_pairs):
+    """Virial and number of contacts from ``buf``, summed serially in pair order (as the
+    scatter loop sums them)."""
     virial = 0.0
     touching = 0.0
-    for p in range(n_pairs):  # serial, in pair order, as the scatter loop sums it
+    for p in range(n_pairs):
         virial += buf[p, B_VIR]
         touching += buf[p, B_TOUCH]
     return virial, int(touching)

@@ -50,7 +50,11 @@ and the next dt are not rewound).
 compiled twice: the second calls the threaded loops over grains and the threaded force loop of
 :mod:`fricjam.core.forces`.  Loops over grains run over fixed blocks of :data:`BLOCK` grains and their
 sums are added block by block in order, in both variants, so that the results are bit-identical
-for any number of threads, and between the two variants.
+for any number of threads, and between the two variants.  The threaded variant runs three
+parallel regions per step of damped dynamics (kick and drift; the force loop's pass over pairs;
+the gather of each block's loads followed at once by its half kick, with FIRE's sums) and one
+more for FIRE's velocity update: each region ends in a barrier, which costs more than the
+arithmetic at a few thousand grains, so the passes that can share one do.
 
 The mutable scalars of a run live in one float64 array (indices ``S_*``), so that a run can be
 stopped and resumed between calls with bit-identical results.
@@ -71,7 +75,10 @@ from ..core.forces import (
     PairList,
     contact_forces,
     contact_forces_threaded,
+    gather_grain,
     incidence,
+    pair_pass,
+    pair_totals,
 )
 from .neighbors import OK, OVERFLOW, build_pairs, build_pairs_threaded, remap_history
 
@@ -212,47 +219,49 @@ def _kick_drift_py(pos, vel, theta, omega, force, torque, du, dth, xb, inv_m0, i
         partial[b, 1] = chk
 
 
-def _kick_py(vel, omega, force, torque, stiff, inv_m0, inv_i0, half, damp, damp_r, inv_sm, inv_si,
-             frictional, partial):
-    """Step 5 in place; per block, the largest k/m and the sum of forces and torques (a
-    non-finite check) in ``partial[:, :2]``."""
-    n = vel.shape[0]
-    for b in prange(partial.shape[0]):
-        rate = 0.0
-        chk = 0.0
-        for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
-            im = inv_m0[i] * inv_sm
-            vel[i, 0] = (vel[i, 0] + half * force[i, 0] * im) * damp
-            vel[i, 1] = (vel[i, 1] + half * force[i, 1] * im) * damp
-            rate = max(rate, stiff[i] * im)
-            chk += force[i, 0] + force[i, 1]
-            if frictional:
-                omega[i] = (omega[i] + half * torque[i] * inv_i0[i] * inv_si) * damp_r
-                chk += torque[i]
-        partial[b, 0] = rate
-        partial[b, 1] = chk
-
-
-def _fire_sums_py(vel, omega, force, torque, partial):
-    """Per block: F.v + tau.omega, |v|^2, |F|^2, |omega|^2, |tau|^2 in ``partial[:, :5]``."""
-    n = vel.shape[0]
-    for b in prange(partial.shape[0]):
-        pw = 0.0
-        vv = 0.0
-        ff = 0.0
-        ww = 0.0
-        tt = 0.0
-        for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
+@njit(inline="always")
+def _kick_block(b, vel, omega, force, torque, stiff, inv_m0, inv_i0, half, damp, damp_r, inv_sm,
+                inv_si, frictional, fire, partial):
+    """Step 5 in place for the grains of block ``b``; in ``partial[b]`` the largest k/m, the sum
+    of forces and torques (a non-finite check) and, if ``fire``, FIRE's sums F.v + tau.omega,
+    |v|^2, |F|^2, |omega|^2, |tau|^2 of the kicked velocities."""
+    rate = 0.0
+    chk = 0.0
+    pw = 0.0
+    vv = 0.0
+    ff = 0.0
+    ww = 0.0
+    tt = 0.0
+    for i in range(b * BLOCK, min(vel.shape[0], (b + 1) * BLOCK)):
+        im = inv_m0[i] * inv_sm
+        vel[i, 0] = (vel[i, 0] + half * force[i, 0] * im) * damp
+        vel[i, 1] = (vel[i, 1] + half * force[i, 1] * im) * damp
+        rate = max(rate, stiff[i] * im)
+        chk += force[i, 0] + force[i, 1]
+        if frictional:
+            omega[i] = (omega[i] + half * torque[i] * inv_i0[i] * inv_si) * damp_r
+            chk += torque[i]
+        if fire:
             pw += force[i, 0] * vel[i, 0] + force[i, 1] * vel[i, 1] + torque[i] * omega[i]
             vv += vel[i, 0] ** 2 + vel[i, 1] ** 2
             ff += force[i, 0] ** 2 + force[i, 1] ** 2
             ww += omega[i] ** 2
             tt += torque[i] ** 2
-        partial[b, 0] = pw
-        partial[b, 1] = vv
-        partial[b, 2] = ff
-        partial[b, 3] = ww
-        partial[b, 4] = tt
+    partial[b, 0] = rate
+    partial[b, 1] = chk
+    partial[b, 2] = pw
+    partial[b, 3] = vv
+    partial[b, 4] = ff
+    partial[b, 5] = ww
+    partial[b, 6] = tt
+
+
+def _kick_py(vel, omega, force, torque, stiff, inv_m0, inv_i0, half, damp, damp_r, inv_sm, inv_si,
+             frictional, fire, partial):
+    """Step 5 in place, block by block (:func:`_kick_block`)."""
+    for b in prange(partial.shape[0]):
+        _kick_block(b, vel, omega, force, torque, stiff, inv_m0, inv_i0, half, damp, damp_r,
+                    inv_sm, inv_si, frictional, fire, partial)
 
 
 def _fire_update_py(pos, vel, theta, omega, force, torque, du, dth, keep, cv, cw, back):
@@ -276,12 +285,12 @@ def _set_radii_py(radii, r0, s):
         radii[i] = s * r0[i]
 
 
-_kick_drift, _kick, _fire_sums, _fire_update, _set_radii = (
-    njit(f) for f in (_kick_drift_py, _kick_py, _fire_sums_py, _fire_update_py, _set_radii_py))
-_kick_drift_threaded, _kick_threaded, _fire_sums_threaded, _fire_update_threaded, \
-    _set_radii_threaded = (
-        njit_parallel(variant(f, f.__name__[:-3] + "_threaded"))
-        for f in (_kick_drift_py, _kick_py, _fire_sums_py, _fire_update_py, _set_radii_py))
+_kick_drift, _fire_update, _set_radii = (
+    njit(f) for f in (_kick_drift_py, _fire_update_py, _set_radii_py))
+_kick_drift_threaded, _fire_update_threaded, _set_radii_threaded = (
+    njit_parallel(variant(f, f.__name__[:-3] + "_threaded"))
+    for f in (_kick_drift_py, _fire_update_py, _set_radii_py))
+_kick = njit(_kick_py)
 
 
 @njit
@@ -298,6 +307,43 @@ def _evaluate_threaded(st, law, inv_ci, h, hinv, n_pairs):
                                    inv_ci, st.loads, st.gather)
 
 
+@njit
+def _forces_and_kick(st, law, inv_ci, h, hinv, n_pairs, half, damp, damp_r, inv_sm, inv_si,
+                     frictional, fire, partial):
+    """Steps 4-5, serial: the forces of the current state, then the implicit half kick
+    (:func:`_kick_block`).  Returns ``(virial, n_contacts)``."""
+    virial, ncont = _evaluate(st, law, inv_ci, h, hinv, n_pairs)
+    _kick(st.vel, st.omega, st.loads.force, st.loads.torque, st.loads.stiff, st.inv_m0,
+          st.inv_i0, half, damp, damp_r, inv_sm, inv_si, frictional, fire, partial)
+    return virial, ncont
+
+
+@njit_parallel
+def _gather_and_kick(vel, omega, force, torque, stiff, inv_m0, inv_i0, half, damp, damp_r, inv_sm,
+                     inv_si, frictional, fire, partial, first, offsets, entries, buf):
+    # one parallel region: each block gathers its grains' loads, then kicks them
+    n = vel.shape[0]
+    for b in prange(partial.shape[0]):
+        for g in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
+            gather_grain(g, force, torque, stiff, first, offsets, entries, buf)
+        _kick_block(b, vel, omega, force, torque, stiff, inv_m0, inv_i0, half, damp, damp_r,
+                    inv_sm, inv_si, frictional, fire, partial)
+
+
+@njit
+def _forces_and_kick_threaded(st, law, inv_ci, h, hinv, n_pairs, half, damp, damp_r, inv_sm,
+                              inv_si, frictional, fire, partial):
+    """:func:`_forces_and_kick` on all threads, bit for bit: the pair pass of the threaded force
+    loop, then the gather and the kick of each block of grains in one parallel region."""
+    pairs, loads, gather = st.pairs, st.loads, st.gather
+    pair_pass(st.pos, st.radii, h, hinv, pairs.i, pairs.j, pairs.hist, n_pairs, st.moved, law,
+              inv_ci, gather.buf)
+    _gather_and_kick(st.vel, st.omega, loads.force, loads.torque, loads.stiff, st.inv_m0,
+                     st.inv_i0, half, damp, damp_r, inv_sm, inv_si, frictional, fire, partial,
+                     gather.first, gather.offsets, gather.entries, gather.buf)
+    return pair_totals(gather.buf, n_pairs)
+
+
 # -- one step and many: one source each, compiled with the serial or the threaded loops -------
 
 def _finish_step_py(st, ctl, law, inv_ci, mass_exp, h, hinv, p_norm, sc, partial):
@@ -305,20 +351,21 @@ def _finish_step_py(st, ctl, law, inv_ci, mass_exp, h, hinv, p_norm, sc, partial
 
     Returns False if a force or the virial is not finite.
     """
-    pos, vel, theta, omega, inv_m0, inv_i0 = st.pos, st.vel, st.theta, st.omega, st.inv_m0, st.inv_i0
-    force, torque, stiff = st.loads
+    pos, vel, theta, omega = st.pos, st.vel, st.theta, st.omega
+    force, torque, _ = st.loads
     du, dth, _ = st.moved
     nb = partial.shape[0]
     s = sc[S_SCALE]
     dt = sc[S_DT]
-    virial, ncont = _evaluate(st, law, inv_ci, h, hinv, int(sc[S_NPAIRS]))
+    inv_sm = _inverse_mass_scale(s, mass_exp)
+    half = 0.5 * dt
+    fire = ctl.dt_fixed <= 0.0 and ctl.mode == MODE_FIRE
+    virial, ncont = _forces_and_kick(st, law, inv_ci, h, hinv, int(sc[S_NPAIRS]), half,
+                                     1.0 / (1.0 + ctl.gamma * half), 1.0 / (1.0 + ctl.gamma_r * half),
+                                     inv_sm, inv_sm / (s * s), law.frictional, fire, partial)
     sc[S_VIRIAL] = virial
     sc[S_PRESSURE] = virial * p_norm / s
     sc[S_CONTACTS] = ncont
-    inv_sm = _inverse_mass_scale(s, mass_exp)
-    half = 0.5 * dt
-    _kick(vel, omega, force, torque, stiff, inv_m0, inv_i0, half, 1.0 / (1.0 + ctl.gamma * half),
-          1.0 / (1.0 + ctl.gamma_r * half), inv_sm, inv_sm / (s * s), law.frictional, partial)
     rate = ctl.rate_floor
     chk = virial
     for b in range(nb):
@@ -333,18 +380,17 @@ def _finish_step_py(st, ctl, law, inv_ci, mass_exp, h, hinv, p_norm, sc, partial
     if ctl.mode != MODE_FIRE:
         sc[S_DT] = ctl.c_dt / math.sqrt(rate)
         return True
-    _fire_sums(vel, omega, force, torque, partial)
     power = 0.0
     vv = 0.0
     ff = 0.0
     ww = 0.0
     tt = 0.0
     for b in range(nb):
-        power += partial[b, 0]
-        vv += partial[b, 1]
-        ff += partial[b, 2]
-        ww += partial[b, 3]
-        tt += partial[b, 4]
+        power += partial[b, 2]
+        vv += partial[b, 3]
+        ff += partial[b, 4]
+        ww += partial[b, 5]
+        tt += partial[b, 6]
     sc[S_FIRE_AGE] += 1.0
     a = sc[S_FIRE_ALPHA]
     if power > 0.0:  # mix: v <- (1 - a) v + a |v| F / |F|
@@ -413,7 +459,7 @@ def _advance_py(st, ctl, law, inv_ci, mass_exp, h, hinv, p_norm, sc, n_steps):
     force, torque, _ = st.loads
     du, dth, _ = st.moved
     nb = (pos.shape[0] + BLOCK - 1) // BLOCK
-    partial = np.zeros((nb, 5))
+    partial = np.zeros((nb, 7))
     r0max = r0.max()
     if sc[S_PENDING] > 0.0 and n_steps > 0:  # a rebuild that overflowed: redo it, larger
         count, status = rebuild(st, h, hinv, ctl.skin, int(sc[S_NPAIRS]))
@@ -483,7 +529,7 @@ _finish_step = njit(_finish_step_py)
 advance = njit(_advance_py)
 _finish_step_threaded = njit(variant(
     _finish_step_py, "_finish_step_threaded", _evaluate=_evaluate_threaded,
-    _kick=_kick_threaded, _fire_sums=_fire_sums_threaded, _fire_update=_fire_update_threaded))
+    _forces_and_kick=_forces_and_kick_threaded, _fire_update=_fire_update_threaded))
 advance_threaded = njit(variant(
     _advance_py, "advance_threaded", _finish_step=_finish_step_threaded,
     rebuild=rebuild_threaded, _kick_drift=_kick_drift_threaded, _set_radii=_set_radii_threaded))
