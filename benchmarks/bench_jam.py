@@ -15,7 +15,9 @@ import os
 import sys
 import time
 
-os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+from _threads import threads_from_argv  # benchmarks/_threads.py
+
+os.environ.setdefault("NUMBA_NUM_THREADS", threads_from_argv())
 
 import fricjam  # noqa: E402
 
@@ -36,7 +38,7 @@ def main():
     ap.add_argument("--seed", type=int, nargs="+", default=[12345, 1, 2])
     ap.add_argument("--threads", type=int, default=None,
                     help="threads of the stepper (default: fricjam's choice for N; the script "
-                    "sets NUMBA_NUM_THREADS=1 unless it is set)")
+                    "sets NUMBA_NUM_THREADS to this, or 1, unless it is set)")
     ap.add_argument("--json", help="append one JSON line per run to this file")
     a = ap.parse_args()
     fricjam.prepare(64, a.mu, 1e-2, seed=0)  # compile outside the timing

@@ -22,24 +22,9 @@ import pickle
 import sys
 import time
 
+from _threads import threads_from_argv  # benchmarks/_threads.py
 
-def _threads_from_argv():
-    """The largest of --threads T [T ...], read before numba starts (it fixes its thread count at
-    import)."""
-    argv = sys.argv[1:]
-    counts = []
-    for k, a in enumerate(argv):
-        if a.startswith("--threads="):
-            counts.append(int(a.split("=", 1)[1]))
-        elif a == "--threads":
-            for b in argv[k + 1:]:
-                if b.startswith("-"):
-                    break
-                counts.append(int(b))
-    return str(max(counts, default=1))
-
-
-os.environ.setdefault("NUMBA_NUM_THREADS", _threads_from_argv())
+os.environ.setdefault("NUMBA_NUM_THREADS", threads_from_argv())
 
 import fricjam  # noqa: E402
 from fricjam.dem.engine import Engine  # noqa: E402

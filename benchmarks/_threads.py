@@ -1,0 +1,20 @@
+"""The thread count a benchmark asks numba for, read from its command line before numba starts
+(numba fixes ``NUMBA_NUM_THREADS`` when it is imported)."""
+
+import sys
+
+
+def threads_from_argv(default=1):
+    """The largest of ``--threads T [T ...]`` (or ``--threads=T``) in ``sys.argv``, else
+    ``default``, as a string for ``NUMBA_NUM_THREADS``."""
+    argv = sys.argv[1:]
+    counts = []
+    for k, a in enumerate(argv):
+        if a.startswith("--threads="):
+            counts.append(int(a.split("=", 1)[1]))
+        elif a == "--threads":
+            for b in argv[k + 1:]:
+                if b.startswith("-"):
+                    break
+                counts.append(int(b))
+    return str(max(counts, default=default))
