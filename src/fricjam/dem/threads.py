@@ -45,7 +45,8 @@ def thread_count(threads):
     pool: numba 0.68 starts the pool when it loads a cached kernel that records the need, but a
     kernel whose parallel loops sit in a callee loaded from the disk cache (compiled by an earlier
     process) does not record it (the callee's start-up hook, ``reload_init``, is not kept when
-    the cached library is linked in), and a call into a pool never started crashes the process.
+    the cached library is linked in), and a call into a pool never started crashes the process
+    (numba issues #8578 and #9938, open).
     """
     saved = numba.get_num_threads()  # starts the pool
     numba.set_num_threads(threads)
