@@ -49,14 +49,10 @@ def test_cell_list_equals_brute_force(seed):
     assert np.array_equal(got, want)
 
 
-@pytest.mark.parametrize("threaded", [False, True])
-def test_crowded_cells_and_the_threaded_search_equal_brute_force(threaded):
+def test_crowded_cells_equal_brute_force():
     """A skin of 1.5 <D> gives the first grains more partners j > i than the search first keeps
-    room for (SLOTS), so it must widen and search again; the threaded search gives the same list."""
-    import numba
-
-    from fricjam.dem.neighbors import OK, SLOTS, build_pairs, build_pairs_threaded
-    from fricjam.dem.threads import thread_count
+    room for (SLOTS), so it must widen and search again."""
+    from fricjam.dem.neighbors import SLOTS
 
     rng = np.random.default_rng(7)
     n, side, skin = 900, 30.0, 1.5
@@ -65,13 +61,7 @@ def test_crowded_cells_and_the_threaded_search_equal_brute_force(threaded):
     cell = box.square(side)
     want = brute_pairs(pos, radii, cell, skin)
     assert np.bincount(want[:, 0]).max() > SLOTS  # the widening is exercised
-    cap = len(want) + 1
-    pi, pj = np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64)
-    build = build_pairs_threaded if threaded else build_pairs
-    with thread_count(numba.config.NUMBA_NUM_THREADS):
-        count, status = build(pos, radii, cell, np.linalg.inv(cell), skin, pi, pj)
-    assert status == OK
-    assert np.array_equal(np.stack([pi[:count], pj[:count]], axis=1), want)
+    assert np.array_equal(neighbor_pairs(pos, radii, cell, skin), want)
 
 
 def test_small_box_uses_all_pairs():

@@ -118,39 +118,34 @@ THREADED_START = textwrap.dedent("""
     import numpy as np
     import fricjam
     from fricjam.dem.engine import Engine
-    from fricjam.dem.neighbors import build_pairs_threaded
-    from fricjam.dem.threads import thread_count
+    from fricjam.dem.protocol import _control
+    from fricjam.dem.settings import Protocol
+    from fricjam.dem.integrate import MODE_MD
     rng = np.random.default_rng(1)
     n, side = 600, 22.0
     pos, radii, cell = rng.uniform(0, side, (n, 2)), rng.uniform(0.4, 0.6, n), np.eye(2) * side
-    if sys.argv[1] == "search":
-        pi, pj = np.empty(20 * n, dtype=np.int64), np.empty(20 * n, dtype=np.int64)
-        with thread_count(2):
-            build_pairs_threaded(pos, radii, cell, np.linalg.inv(cell), 0.3, pi, pj)
-    else:
-        print(Engine(pos, radii, cell, fricjam.ContactLaw(mu=0.5), skin=0.3, threads=2).n_pairs)
+    e = Engine(pos, radii, cell, fricjam.ContactLaw(mu=0.5), threads=2)
+    ctl = _control(e, Protocol(), 1e-2, e.law, MODE_MD, True)
+    if sys.argv[1] == "float":  # another type of one field: the stepper compiles anew
+        ctl = ctl._replace(fire_nmin=float(ctl.fire_nmin))
+    e.run(20, ctl)
+    print(e.steps)
 """)
 
 
+@pytest.mark.slow  # three processes that compile (~50 s)
 def test_threaded_kernels_compiled_over_several_processes_run_from_the_cache(tmp_path):
-    """A threaded kernel compiled in a process that loaded its parallel callee from the disk cache
-    is cached without numba's thread-pool start-up; the next process must still run it (it
-    crashed on its first call, the neighbour search of a new threaded engine, before the engine
-    started the pool itself)."""
-    from fricjam.dem.neighbors import neighbor_pairs
-
+    """A threaded stepper compiled in a process that loaded all its parallel callees from the disk
+    cache is cached without numba's thread-pool start-up (numba issues #8578, #9938); the next
+    process must still run it.  (Before the engine started the pool itself, a new threaded
+    engine's first neighbour search crashed this way, when that search was threaded.)"""
     env = {**os.environ, "NUMBA_CACHE_DIR": "", "NUMBA_NUM_THREADS": "2",
            "FRICJAM_NUMBA_CACHE_DIR": str(tmp_path / "cache"), "FRICJAM_NUMBA_CACHE": "1"}
-    counts = []
-    for stage in ("search", "engine", "engine"):  # compiled, compiled on a cached callee, loaded
+    for stage in ("int", "float", "float"):  # compiled, compiled on cached callees, loaded
         run = subprocess.run([sys.executable, "-c", THREADED_START, stage], env=env,
                              capture_output=True, text=True, cwd=tmp_path, timeout=300)
         assert run.returncode == 0, f"{stage}: return code {run.returncode}\n{run.stderr[-2000:]}"
-        counts.append(run.stdout.strip())
-    rng = np.random.default_rng(1)
-    pos, radii = rng.uniform(0, 22.0, (600, 2)), rng.uniform(0.4, 0.6, 600)
-    want = len(neighbor_pairs(pos, radii, np.eye(2) * 22.0, skin=0.3 * 2 * radii.mean()))
-    assert counts == ["", str(want), str(want)]
+        assert run.stdout.strip() == "20"
 
 
 needs_two_threads = pytest.mark.skipif(

@@ -178,12 +178,11 @@ class Engine:
         """Wrap the positions and rebuild the Verlet list with the stepper's own rebuild, growing
         the pair arrays until it fits."""
         build = rebuild_threaded if self.threads > 1 else rebuild
-        with thread_count(self.threads):
-            while True:
-                count, status = build(self.state, self.cell, self.cell_inv, self.skin, self.n_pairs)
-                if status != OVERFLOW:
-                    break
-                self._allocate(int(count * 1.25) + 64)
+        while True:
+            count, status = build(self.state, self.cell, self.cell_inv, self.skin, self.n_pairs)
+            if status != OVERFLOW:
+                break
+            self._allocate(int(count * 1.25) + 64)
         self.sc[S_NPAIRS] = count
         self.sc[S_SCALE_BUILD] = self.sc[S_SCALE]
         self.sc[S_BUILDS] += 1

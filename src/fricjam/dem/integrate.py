@@ -80,7 +80,7 @@ from ..core.forces import (
     pair_pass,
     pair_totals,
 )
-from .neighbors import OK, OVERFLOW, build_pairs, build_pairs_threaded, remap_history
+from .neighbors import OK, OVERFLOW, build_pairs, remap_history
 
 # indices into the scalar state array
 (S_SCALE, S_SCALE_BUILD, S_DT, S_PRESSURE, S_RATE, S_FIRE_DT, S_FIRE_ALPHA, S_FIRE_NPOS,
@@ -155,7 +155,8 @@ def _inverse_mass_scale(s, mass_exp):
     return 1.0 / (s * s * s) if mass_exp == 3.0 else 1.0 / (s * s)
 
 
-def _rebuild_py(st, h, hinv, skin, n_pairs):
+@njit
+def rebuild(st, h, hinv, skin, n_pairs):
     """Rebuild the pair list into the scratch arrays, carry history over, copy back (positions
     are wrapped into the cell first).  Returns ``(count, status)``; on :data:`OVERFLOW` the list
     is unchanged and the pair arrays must hold ``count`` rows."""
@@ -172,15 +173,10 @@ def _rebuild_py(st, h, hinv, skin, n_pairs):
     return count, OK
 
 
-rebuild = njit(_rebuild_py)
-_rebuild_threads = njit(variant(_rebuild_py, "_rebuild_threads", build_pairs=build_pairs_threaded))
-
-
 @njit
 def rebuild_threaded(st, h, hinv, skin, n_pairs):
-    """:func:`rebuild` with the threaded search, plus the incidence list of the threaded force
-    loop."""
-    count, status = _rebuild_threads(st, h, hinv, skin, n_pairs)
+    """:func:`rebuild`, plus the incidence list of the threaded force loop."""
+    count, status = rebuild(st, h, hinv, skin, n_pairs)
     if status == OK:
         incidence(st.pos.shape[0], st.pairs, count, st.gather)
     return count, status

@@ -8,14 +8,14 @@ The build bins particles into a cell grid in fractional coordinates (cells at le
 largest cutoff), so it is O(N); grids with fewer than 3 cells along an axis fall back to the
 all-pairs search, which is exact for any cell.  The grains are counting-sorted by cell, so that the
 search over the 3 x 3 neighbouring cells reads their positions contiguously; each grain's partners
-j > i are found independently of the others and kept in ascending order, which is why the search
-can run threaded by grain (:data:`build_pairs_threaded`) and still give the same list, row for row.
+j > i are kept in ascending order as they are found.  The search is serial in every engine: a
+threaded one gave the same list 1.6x faster (3.0 -> 1.9 ms at N = 1e4), but lists are built
+every ~500 steps, so it saved ~0.2 % of a run and cost ~5 s of compilation on a first run.
 """
 
 import numpy as np
-from numba import prange
 
-from .._jit import njit, njit_parallel, variant
+from .._jit import njit
 from ..core.box import min_image
 
 #: build status codes
@@ -58,7 +58,8 @@ def _try_pair(pos, radii, h, hinv, skin, i, j, pi, pj, count):
     return count
 
 
-def _partners_py(pos, radii, h, hinv, skin, cell, n0, n1, start, members, near, slots, counts):
+@njit
+def _partners(pos, radii, h, hinv, skin, cell, n0, n1, start, members, near, slots, counts):
     """Every grain's partners j > i closer than R_i + R_j + skin, ascending, in
     ``slots[i, :counts[i]]`` (only counted beyond the width of ``slots``).
 
@@ -66,7 +67,7 @@ def _partners_py(pos, radii, h, hinv, skin, cell, n0, n1, start, members, near, 
     positions in that order, so the search reads them contiguously.
     """
     width = slots.shape[1]
-    for i in prange(pos.shape[0]):
+    for i in range(pos.shape[0]):
         c0 = cell[i] // n1
         c1 = cell[i] % n1
         xi = pos[i, 0]
@@ -92,23 +93,21 @@ def _partners_py(pos, radii, h, hinv, skin, cell, n0, n1, start, members, near, 
         counts[i] = count
 
 
-def _fill_py(slots, first, pi, pj):
+@njit
+def _fill(slots, first, pi, pj):
     """Copy every grain's partners into the half list at its rows ``first[i]:first[i + 1]``."""
-    for i in prange(slots.shape[0]):
+    for i in range(slots.shape[0]):
         for a in range(first[i + 1] - first[i]):
             pi[first[i] + a] = i
             pj[first[i] + a] = slots[i, a]
 
 
-_partners, _fill = njit(_partners_py), njit(_fill_py)
-_partners_threaded, _fill_threaded = (njit_parallel(variant(f, f.__name__[:-3] + "_threaded"))
-                                      for f in (_partners_py, _fill_py))
-
 #: partners per grain the search keeps room for at first (more: it searches again, wider)
 SLOTS = 16
 
 
-def _build_pairs_py(pos, radii, h, hinv, skin, pi, pj):
+@njit
+def build_pairs(pos, radii, h, hinv, skin, pi, pj):
     """Fill ``pi, pj`` with the sorted half list of pairs closer than R_i + R_j + skin.
 
     Parameters
@@ -177,11 +176,6 @@ def _build_pairs_py(pos, radii, h, hinv, skin, pi, pj):
         return count, OVERFLOW
     _fill(slots, first, pi, pj)
     return count, OK
-
-
-build_pairs = njit(_build_pairs_py)
-build_pairs_threaded = njit(variant(_build_pairs_py, "build_pairs_threaded",
-                                    _partners=_partners_threaded, _fill=_fill_threaded))
 
 
 @njit
