@@ -252,10 +252,12 @@ def _kick_block(b, vel, omega, force, torque, stiff, inv_m0, inv_i0, half, damp,
     partial[b, 6] = tt
 
 
-def _kick_py(vel, omega, force, torque, stiff, inv_m0, inv_i0, half, damp, damp_r, inv_sm, inv_si,
-             frictional, fire, partial):
-    """Step 5 in place, block by block (:func:`_kick_block`)."""
-    for b in prange(partial.shape[0]):
+@njit
+def _kick(vel, omega, force, torque, stiff, inv_m0, inv_i0, half, damp, damp_r, inv_sm, inv_si,
+          frictional, fire, partial):
+    """Step 5 in place, block by block (:func:`_kick_block`; serial: the threaded stepper kicks in
+    :func:`_gather_and_kick`)."""
+    for b in range(partial.shape[0]):
         _kick_block(b, vel, omega, force, torque, stiff, inv_m0, inv_i0, half, damp, damp_r,
                     inv_sm, inv_si, frictional, fire, partial)
 
@@ -286,7 +288,6 @@ _kick_drift, _fire_update, _set_radii = (
 _kick_drift_threaded, _fire_update_threaded, _set_radii_threaded = (
     njit_parallel(variant(f, f.__name__[:-3] + "_threaded"))
     for f in (_kick_drift_py, _fire_update_py, _set_radii_py))
-_kick = njit(_kick_py)
 
 
 @njit
