@@ -187,9 +187,10 @@ def rebuild_threaded(st, h, hinv, skin, n_pairs):
 # from a tuple argument)
 
 def _kick_drift_py(pos, vel, theta, omega, force, torque, du, dth, xb, inv_m0, inv_i0, dt, keep,
-                   keep_r, inv_sm, inv_si, frictional, partial):
-    """Steps 1-2 in place; per block, the largest squared displacement since the last list build
-    and the sum of the positions (a non-finite check) in ``partial[:, :2]``."""
+                   keep_r, inv_sm, inv_si, frictional, grow, s, r0, radii, partial):
+    """Steps 1-2 in place, the inflated radii ``s r0`` included if ``grow``; per block, the largest squared
+    displacement since the last list build and the sum of the positions (a non-finite check) in
+    ``partial[:, :2]``."""
     n = pos.shape[0]
     half = 0.5 * dt
     for b in prange(partial.shape[0]):
@@ -211,6 +212,8 @@ def _kick_drift_py(pos, vel, theta, omega, force, torque, du, dth, xb, inv_m0, i
                 omega[i] = keep_r * omega[i] + half * torque[i] * inv_i0[i] * inv_si
                 dth[i] = dt * omega[i]
                 theta[i] += dth[i]
+            if grow:
+                radii[i] = s * r0[i]
         partial[b, 0] = dmax2
         partial[b, 1] = chk
 
@@ -278,16 +281,9 @@ def _fire_update_py(pos, vel, theta, omega, force, torque, du, dth, keep, cv, cw
         omega[i] = keep * omega[i] + cw * torque[i]
 
 
-def _set_radii_py(radii, r0, s):
-    for i in prange(radii.shape[0]):
-        radii[i] = s * r0[i]
-
-
-_kick_drift, _fire_update, _set_radii = (
-    njit(f) for f in (_kick_drift_py, _fire_update_py, _set_radii_py))
-_kick_drift_threaded, _fire_update_threaded, _set_radii_threaded = (
-    njit_parallel(variant(f, f.__name__[:-3] + "_threaded"))
-    for f in (_kick_drift_py, _fire_update_py, _set_radii_py))
+_kick_drift, _fire_update = (njit(f) for f in (_kick_drift_py, _fire_update_py))
+_kick_drift_threaded, _fire_update_threaded = (
+    njit_parallel(variant(f, f.__name__[:-3] + "_threaded")) for f in (_kick_drift_py, _fire_update_py))
 
 
 @njit
@@ -423,6 +419,25 @@ def _finish_step_py(st, ctl, law, inv_ci, mass_exp, h, hinv, p_norm, sc, partial
     return True
 
 
+@njit
+def _inflated_scale(ctl, x, s, dt):
+    """The radius scale after one inflation step of ``dt`` from ``s`` at pressure ``x`` p_target
+    (step 2)."""
+    r_max = ctl.rate_fast
+    if ctl.grow_max > 0.0:
+        r_max = min(r_max, ctl.grow_max * s / dt)
+    if ctl.inflation == INFLATE_SWITCH:
+        rate = ctl.rate_fast if x < ctl.p_switch else ctl.rate_slow * (1.0 - x)
+    elif x >= ctl.p_slow:
+        rate = ctl.rate_slow * (1.0 - x)
+    elif x * r_max <= ctl.rate_slow * (1.0 - x) * ctl.p_slow:  # x = 0 included
+        rate = r_max
+    else:
+        rate = ctl.rate_slow * (1.0 - x) * ctl.p_slow / x
+    rate = min(max(rate, -r_max), r_max)
+    return s * math.exp(rate * dt / s)
+
+
 def _advance_py(st, ctl, law, inv_ci, mass_exp, h, hinv, p_norm, sc, n_steps):
     """Run up to ``n_steps`` steps in place.
 
@@ -476,9 +491,13 @@ def _advance_py(st, ctl, law, inv_ci, mass_exp, h, hinv, p_norm, sc, n_steps):
         dt = sc[S_DT]
         s = sc[S_SCALE]
         inv_sm = _inverse_mass_scale(s, mass_exp)
+        # the inflated scale depends only on the last pressure, so the drift loop sets the radii
+        grown = _inflated_scale(ctl, sc[S_PRESSURE] / ctl.p_target, s, dt) if ctl.inflate else s
         _kick_drift(pos, vel, theta, omega, force, torque, du, dth, st.xb, st.inv_m0, st.inv_i0, dt,
                     1.0 - ctl.gamma * 0.5 * dt, 1.0 - ctl.gamma_r * 0.5 * dt, inv_sm,
-                    inv_sm / (s * s), law.frictional, partial)
+                    inv_sm / (s * s), law.frictional, ctl.inflate, grown, r0, radii, partial)
+        s = grown
+        sc[S_SCALE] = s
         dmax2 = 0.0
         chk = 0.0
         for b in range(nb):
@@ -487,23 +506,6 @@ def _advance_py(st, ctl, law, inv_ci, mass_exp, h, hinv, p_norm, sc, n_steps):
         if not math.isfinite(chk):
             sc[S_STEPS] += 1.0
             return NONFINITE
-        if ctl.inflate:
-            x = sc[S_PRESSURE] / ctl.p_target
-            r_max = ctl.rate_fast
-            if ctl.grow_max > 0.0:
-                r_max = min(r_max, ctl.grow_max * s / dt)
-            if ctl.inflation == INFLATE_SWITCH:
-                rate = ctl.rate_fast if x < ctl.p_switch else ctl.rate_slow * (1.0 - x)
-            elif x >= ctl.p_slow:
-                rate = ctl.rate_slow * (1.0 - x)
-            elif x * r_max <= ctl.rate_slow * (1.0 - x) * ctl.p_slow:  # x = 0 included
-                rate = r_max
-            else:
-                rate = ctl.rate_slow * (1.0 - x) * ctl.p_slow / x
-            rate = min(max(rate, -r_max), r_max)
-            s *= math.exp(rate * dt / s)
-            sc[S_SCALE] = s
-            _set_radii(radii, r0, s)
         sc[S_TIME] += dt
         growth = 2.0 * max(s - sc[S_SCALE_BUILD], 0.0) * r0max
         if 2.0 * math.sqrt(dmax2) + growth > ctl.skin:
@@ -529,4 +531,4 @@ _finish_step_threaded = njit(variant(
     _forces_and_kick=_forces_and_kick_threaded, _fire_update=_fire_update_threaded))
 advance_threaded = njit(variant(
     _advance_py, "advance_threaded", _finish_step=_finish_step_threaded,
-    rebuild=rebuild_threaded, _kick_drift=_kick_drift_threaded, _set_radii=_set_radii_threaded))
+    rebuild=rebuild_threaded, _kick_drift=_kick_drift_threaded))
