@@ -50,17 +50,15 @@ def test_cell_list_equals_brute_force(seed):
 
 
 def test_crowded_cells_equal_brute_force():
-    """A skin of 1.5 <D> gives the first grains more partners j > i than the search first keeps
-    room for (SLOTS), so it must widen and search again."""
-    from fricjam.dem.neighbors import SLOTS
-
+    """A skin of 1.5 <D> gives the first grains more than 16 partners j > i, each inserted in
+    order into its grain's rows."""
     rng = np.random.default_rng(7)
     n, side, skin = 900, 30.0, 1.5
     radii = rng.uniform(0.4, 0.6, n)
     pos = rng.uniform(0, side, (n, 2))
     cell = box.square(side)
     want = brute_pairs(pos, radii, cell, skin)
-    assert np.bincount(want[:, 0]).max() > SLOTS  # the widening is exercised
+    assert np.bincount(want[:, 0]).max() > 16  # long rows
     assert np.array_equal(neighbor_pairs(pos, radii, cell, skin), want)
 
 

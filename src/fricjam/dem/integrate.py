@@ -188,9 +188,9 @@ def rebuild_threaded(st, h, hinv, skin, n_pairs):
 
 def _kick_drift_py(pos, vel, theta, omega, force, torque, du, dth, xb, inv_m0, inv_i0, dt, keep,
                    keep_r, inv_sm, inv_si, frictional, grow, s, r0, radii, partial):
-    """Steps 1-2 in place, the inflated radii ``s r0`` included if ``grow``; per block, the largest squared
-    displacement since the last list build and the sum of the positions (a non-finite check) in
-    ``partial[:, :2]``."""
+    """Steps 1-2 in place, the inflated radii ``s r0`` included if ``grow``; per block, the
+    largest squared displacement since the last list build and the sum of the positions (a
+    non-finite check) in ``partial[:, :2]``."""
     n = pos.shape[0]
     half = 0.5 * dt
     for b in prange(partial.shape[0]):
@@ -283,7 +283,8 @@ def _fire_update_py(pos, vel, theta, omega, force, torque, du, dth, keep, cv, cw
 
 _kick_drift, _fire_update = (njit(f) for f in (_kick_drift_py, _fire_update_py))
 _kick_drift_threaded, _fire_update_threaded = (
-    njit_parallel(variant(f, f.__name__[:-3] + "_threaded")) for f in (_kick_drift_py, _fire_update_py))
+    njit_parallel(variant(f, f.__name__[:-3] + "_threaded"))
+    for f in (_kick_drift_py, _fire_update_py))
 
 
 @njit

@@ -8,7 +8,7 @@ The build bins particles into a cell grid in fractional coordinates (cells at le
 largest cutoff), so it is O(N); grids with fewer than 3 cells along an axis fall back to the
 all-pairs search, which is exact for any cell.  The grains are counting-sorted by cell, so that the
 search over the 3 x 3 neighbouring cells reads their positions contiguously; each grain's partners
-j > i are kept in ascending order as they are found.  The search is serial in every engine: a
+j > i are inserted in order into its rows of the list as they are found.  The search is serial in every engine: a
 threaded one gave the same list 1.6x faster (3.0 -> 1.9 ms at N = 1e4), but lists are built
 every ~500 steps, so it saved ~0.2 % of a run and cost ~5 s of compilation on a first run.
 """
@@ -59,20 +59,22 @@ def _try_pair(pos, radii, h, hinv, skin, i, j, pi, pj, count):
 
 
 @njit
-def _partners(pos, radii, h, hinv, skin, cell, n0, n1, start, members, near, slots, counts):
-    """Every grain's partners j > i closer than R_i + R_j + skin, ascending, in
-    ``slots[i, :counts[i]]`` (only counted beyond the width of ``slots``).
+def _cell_search(pos, radii, h, hinv, skin, cell, n0, n1, start, members, near, pi, pj):
+    """Append every grain's partners j > i closer than R_i + R_j + skin to ``pi, pj`` (while
+    capacity lasts), grain by grain and ascending within each grain; the number of pairs.
 
     The grains of cell k are ``members[start[k]:start[k + 1]]`` and ``near`` holds their
-    positions in that order, so the search reads them contiguously.
+    positions in that order, so the search reads them contiguously.  The 3 x 3 cells do not give
+    the partners in order, so each is inserted into its grain's rows (a handful per grain).
     """
-    width = slots.shape[1]
+    cap = pi.shape[0]
+    count = 0
     for i in range(pos.shape[0]):
         c0 = cell[i] // n1
         c1 = cell[i] % n1
         xi = pos[i, 0]
         yi = pos[i, 1]
-        count = 0
+        row0 = count
         for d0 in range(-1, 2):
             for d1 in range(-1, 2):
                 k = ((c0 + d0) % n0) * n1 + (c1 + d1) % n1
@@ -83,27 +85,15 @@ def _partners(pos, radii, h, hinv, skin, cell, n0, n1, start, members, near, slo
                     dx, dy = min_image(near[m, 0] - xi, near[m, 1] - yi, h, hinv)
                     rc = radii[i] + radii[j] + skin
                     if dx * dx + dy * dy < rc * rc:
-                        if count < width:  # insertion in order: a handful of partners
+                        if count < cap:
                             b = count - 1
-                            while b >= 0 and slots[i, b] > j:
-                                slots[i, b + 1] = slots[i, b]
+                            while b >= row0 and pj[b] > j:
+                                pj[b + 1] = pj[b]
                                 b -= 1
-                            slots[i, b + 1] = j
+                            pi[count] = i
+                            pj[b + 1] = j
                         count += 1
-        counts[i] = count
-
-
-@njit
-def _fill(slots, first, pi, pj):
-    """Copy every grain's partners into the half list at its rows ``first[i]:first[i + 1]``."""
-    for i in range(slots.shape[0]):
-        for a in range(first[i + 1] - first[i]):
-            pi[first[i] + a] = i
-            pj[first[i] + a] = slots[i, a]
-
-
-#: partners per grain the search keeps room for at first (more: it searches again, wider)
-SLOTS = 16
+    return count
 
 
 @njit
@@ -158,24 +148,8 @@ def build_pairs(pos, radii, h, hinv, skin, pi, pj):
         near[m, 0] = pos[i, 0]
         near[m, 1] = pos[i, 1]
         fill[cell[i]] += 1
-    counts = np.empty(n, dtype=np.int64)
-    width = SLOTS
-    while True:
-        slots = np.empty((n, width), dtype=np.int64)
-        _partners(pos, radii, h, hinv, skin, cell, n0, n1, start, members, near, slots, counts)
-        most = counts.max() if n > 0 else 0
-        if most <= width:
-            break
-        width = most
-    first = np.empty(n + 1, dtype=np.int64)  # grain i's pairs will be rows first[i]:first[i + 1]
-    first[0] = 0
-    for i in range(n):
-        first[i + 1] = first[i] + counts[i]
-    count = first[n]
-    if count > cap:
-        return count, OVERFLOW
-    _fill(slots, first, pi, pj)
-    return count, OK
+    count = _cell_search(pos, radii, h, hinv, skin, cell, n0, n1, start, members, near, pi, pj)
+    return count, OK if count <= cap else OVERFLOW
 
 
 @njit
