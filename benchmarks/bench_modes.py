@@ -4,9 +4,10 @@ For each N: the packing is prepared once (cached under ~/.cache/fricjam-bench/pa
 
 * ``assembly``: contact table from the engine kernel, network, sparse K and D (best of repeats);
 * ``modes``: :func:`fricjam.vibrational_modes`, the whole user-facing call (assembly + solve);
-* ``lapack``: ``scipy.linalg.lapack.dsyevd`` (eigenvalues only) on the same dense D, the floor of
-  any dense solver, and ``scipy.linalg.eigh(driver="evr")``, the anchor's call
-  (``../shared/bench/README.md``);
+* ``lapack``: ``scipy.linalg.lapack.dsyevd`` (eigenvalues only) on the same dense D, LAPACK's
+  two-stage ``dsyevd_2stage`` that ``vibrational_modes`` calls (the floor of the dense path), and
+  ``scipy.linalg.eigh(driver="evr")``, the anchor's call (``../shared/bench/README.md``);
+* ``--blas-threads``: OpenBLAS threads (default: all cores; a study task runs with 1);
 * above the dense size (or with ``--k``), the lowest k modes by shift-invert.
 
 Example::
@@ -24,9 +25,11 @@ from pathlib import Path
 
 import numpy as np
 import scipy.linalg as la
+from threadpoolctl import threadpool_limits
 
 import fricjam
 from fricjam.analysis.dynamical import dynamical_matrix
+from fricjam.analysis.lapack import symmetric_eigenvalues
 
 CACHE = Path.home() / ".cache" / "fricjam-bench" / "packings"
 
@@ -63,7 +66,13 @@ def main():
     ap.add_argument("--k", type=int, default=None, help="lowest k modes by shift-invert instead")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--json", default=None, help="append JSON lines here")
+    ap.add_argument("--blas-threads", type=int, default=None, help="OpenBLAS threads (default: all)")
     args = ap.parse_args()
+    with threadpool_limits(args.blas_threads):
+        return run(args)
+
+
+def run(args):
     # warm the kernels (compile or load the numba cache) outside the timings
     small = packing(64, args.mu, args.p, args.seed)
     fricjam.vibrational_modes(small, friction=args.friction)
@@ -72,8 +81,8 @@ def main():
         t_asm, dm = best(lambda: dynamical_matrix(pk, friction=args.friction), args.repeat)
         t_d, d = best(dm.matrix, args.repeat)
         row = {"engine": "fricjam", "benchmark": "modes", "N": n, "mu": args.mu, "p": args.p,
-               "friction": args.friction, "n_dof": dm.n_dof, "nnz": int(d.nnz),
-               "assembly": t_asm + t_d}
+               "friction": args.friction, "blas_threads": args.blas_threads, "n_dof": dm.n_dof,
+               "nnz": int(d.nnz), "assembly": t_asm + t_d}
         if args.k is None and dm.n_dof <= fricjam.analysis.modes.DENSE_MAX_DOF:
             row["modes"], m = best(lambda: fricjam.vibrational_modes(pk, friction=args.friction),
                                    args.repeat)
@@ -85,10 +94,14 @@ def main():
                 lambda: la.lapack.dsyevd(fortran, compute_v=0, lower=1, lwork=lwork,
                                          liwork=liwork), args.repeat)
             w = out[0]
+            copies = iter([fortran.copy(order="F") for _ in range(args.repeat)])  # it destroys its input
+            row["lapack_dsyevd_2stage"], w2 = best(lambda: symmetric_eigenvalues(next(copies)), args.repeat)
+            row["two_stage_speedup"] = row["lapack_dsyevd"] / row["lapack_dsyevd_2stage"]
+            row["max_eig_diff_2stage"] = float(np.max(np.abs(np.sort(w) - w2)) / w.max())
             row["scipy_evr"], _ = best(
                 lambda: la.eigh(dense, eigvals_only=True, driver="evr"), args.repeat)
             row["max_eig_diff"] = float(np.max(np.abs(np.sort(w) - m.eigenvalues)) / w.max())
-            row["overhead_vs_lapack"] = row["modes"] / row["lapack_dsyevd"]
+            row["overhead_vs_lapack"] = row["modes"] / row["lapack_dsyevd_2stage"]
         else:
             k = args.k or fricjam.analysis.modes.DEFAULT_K
             row["k"] = k

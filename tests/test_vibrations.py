@@ -5,11 +5,13 @@ import math
 
 import numpy as np
 import pytest
+import scipy.linalg as la
 from helpers import control, packing_from_engine, slipping
 
 import fricjam
 from fricjam.analysis.dos import density_of_states
 from fricjam.analysis.dynamical import VARIANTS, dynamical_matrix
+from fricjam.analysis.lapack import symmetric_eigenvalues, two_stage_driver
 from fricjam.analysis.modes import mode_shape, vibrational_modes
 from fricjam.core import box
 from fricjam.core.contact import H_A, H_XI, ContactLaw
@@ -333,6 +335,28 @@ def test_sparse_lowest_modes_match_dense(frictional_packing):
     assert full.max_imag_ratio < 1e-9
     np.testing.assert_allclose(full.eigenvalues[2:],
                                vibrational_modes(frictional_packing, "full").eigenvalues[2:12], rtol=1e-9)
+
+
+def test_two_stage_eigenvalues_equal_the_one_stage_solver(frictional_packing):
+    """dsyevd_2stage (the dense eigenvalue path) against dsyevd: both backward stable, so on a
+    dynamical matrix they agree to a few ulp of the largest eigenvalue (tolerance 1e-13), and on a
+    matrix built with a known spectrum over eight decades they both recover it to 1e-13 of its
+    norm.  Only the lower triangle may be read, in either memory order."""
+    assert two_stage_driver() is not None  # SciPy's bundled OpenBLAS exports it: the fast path is the one tested
+    a = dynamical_matrix(frictional_packing).matrix().toarray()
+    ref = la.eigh(a, eigvals_only=True, driver="evd")
+    assert np.max(np.abs(symmetric_eigenvalues(a.copy()) - ref)) <= 1e-13 * ref[-1]
+    np.testing.assert_array_equal(symmetric_eigenvalues(a.copy(), two_stage=False), ref)
+    rng = np.random.default_rng(0)
+    q, _ = np.linalg.qr(rng.standard_normal((300, 300)))
+    w = np.concatenate([[0.0, 0.0], np.geomspace(1e-8, 1.0, 298)])
+    b = (q * w) @ q.T
+    lower = np.tril(b) + np.triu(rng.standard_normal(b.shape), 1)  # garbage above the diagonal
+    for order in "CF":
+        lam = symmetric_eigenvalues(np.array(lower, order=order))
+        assert np.max(np.abs(lam - w)) <= 1e-13
+    with pytest.raises(ValueError, match="square float64"):
+        symmetric_eigenvalues(np.ones((3, 4)))
 
 
 def test_mode_shape_limits():

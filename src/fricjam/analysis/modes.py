@@ -8,7 +8,8 @@ is reported.
 Methods (``method``):
 
 ``"dense"``
-    the whole spectrum by dense LAPACK (``dsyevd`` for the symmetric variants, ``dgeev`` for
+    the whole spectrum by dense LAPACK (``dsyevd_2stage`` for the eigenvalues of the symmetric
+    variants, :mod:`fricjam.analysis.lapack`; ``dsyevd`` with eigenvectors; ``dgeev`` for
     ``"full"``), up to :data:`DENSE_MAX_DOF` degrees of freedom (about 1.7 GiB of matrix);
 ``"slice"``
     every mode below ``omega_max``, exactly and each once (:mod:`fricjam.analysis.slicing`: shift-invert
@@ -45,6 +46,7 @@ import scipy.sparse.linalg as spla
 from ..core.store import jsonable
 from .dynamical import N_TRANSLATIONS, dynamical_matrix, unconverged_alias
 from .kpm import kpm_spectrum
+from .lapack import symmetric_eigenvalues
 from .options import AnalysisOptions
 from .slicing import eigenvalues_below, lanczos_start
 
@@ -314,7 +316,7 @@ def _dense(d, symmetric, vectors):
         if vectors:
             lam, vec = la.eigh(a, driver="evd", overwrite_a=True, check_finite=False)
         else:
-            lam = la.eigh(a, eigvals_only=True, driver="evd", overwrite_a=True, check_finite=False)
+            lam = symmetric_eigenvalues(a)
             vec = None
         return lam, np.zeros_like(lam), vec
     out = la.eig(a, right=vectors, overwrite_a=True, check_finite=False)
