@@ -88,25 +88,29 @@ class _Setup:
         self.u = np.linspace(math.log(window[0]), math.log(window[1]), _POINTS)
 
     def error_function(self, k, table, ref_table, ref, a_ref):
-        """E_k(a) for state k against the reference's table."""
+        """E_k(a) for state k against the reference's table; ``a`` a number or an array of
+        trial shifts (shape (T,) -> errors (T,), so that a scan is one call)."""
         sp, grid_r = self.spectra[k], self.spectra[ref].ln_grid
         u, offset = self.u, self.offset
         if self.units == "x":
             target = np.interp(u + a_ref, grid_r, ref_table) - a_ref
 
             def diff(a):
+                a = np.asarray(a, dtype=float)[..., None]
                 return np.interp(u + a, sp.ln_grid, table) - a - target
         else:  # the window fixed in frequency: u = ln omega
 
             def diff(a):
+                a = np.asarray(a, dtype=float)[..., None]
                 return (np.interp(u, sp.ln_grid, table) - a
                         - np.interp(u - a + a_ref, grid_r, ref_table) + a_ref)
 
         def error(a):
             dd = diff(a)
             if offset:
-                dd = dd - dd.mean()
-            return float(np.mean(dd * dd))
+                dd = dd - dd.mean(axis=-1, keepdims=True)
+            e = np.mean(dd * dd, axis=-1)
+            return float(e) if e.ndim == 0 else e
 
         return error, diff
 

@@ -166,9 +166,10 @@ def _crossover(x):
 
 def minimise(error, lo, hi, points, edge=None):
     """Global minimum of a 1-D function on [lo, hi]: a coarse scan, then bounded Brent around
-    the best point.  With ``edge`` (a list), appends whether the minimum sits on a bound."""
+    the best point.  ``error`` takes a number, and an array of points for the scan (one call,
+    returning their errors).  With ``edge`` (a list), appends whether the minimum sits on a bound."""
     trial = np.linspace(lo, hi, points)
-    best = trial[int(np.argmin([error(a) for a in trial]))]
+    best = trial[int(np.argmin(error(trial)))]
     step = trial[1] - trial[0]
     a = float(minimize_scalar(error, bounds=(max(best - step, lo), min(best + step, hi)),
                               method="bounded", options={"xatol": 1e-8}).x)
@@ -198,13 +199,15 @@ def crossover_fit(spectrum, weights=None, max_idos=CROSSOVER_MAX):
     wt = np.ones(len(lw)) if spectrum.curve else i[use] / (1.0 - i[use])
     wt = wt / wt.sum()
 
-    def residual(ln_w):
+    def residual(ln_w):  # ln_w a number, or an array (T,) of trials -> r (T, L), mean (T,)
+        ln_w = np.asarray(ln_w, dtype=float)[..., None]
         r = li - ln_w - np.log(_crossover(np.exp(lw - ln_w)))
-        return r, wt @ r
+        return r, r @ wt
 
     def error(ln_w):
         r, mean = residual(ln_w)
-        return float(wt @ ((r - mean) ** 2))
+        e = ((r - mean[..., None]) ** 2) @ wt
+        return float(e) if e.ndim == 0 else e
 
     ln_w = minimise(error, lw[0] - 2.0, lw[-1] + 2.0, 41)
     return math.exp(ln_w), math.exp(float(residual(ln_w)[1]))
