@@ -103,6 +103,24 @@ def test_tiny_study_end_to_end(tiny, capsys):
     assert s["tasks"] == 12 and all(r["done"] == 2 and r["pending"] == 0 for r in s["states"])
 
 
+def test_run_of_a_done_study_writes_its_report_drawing_each_figure_once(tiny, tmp_path, monkeypatch, capsys):
+    import shutil
+
+    import fricjam.viz.figures as figures
+
+    root = tmp_path / "tiny"
+    shutil.copytree(tiny, root, ignore=shutil.ignore_patterns("figures", "report.html"))
+    config = tmp_path / "tiny.toml"
+    config.write_text(_toml(TINY))
+    drawn = []
+    make = figures.make_figures
+    monkeypatch.setattr(figures, "make_figures", lambda *a, **k: drawn.append(1) or make(*a, **k))
+    assert cli.main(["study", "run", str(config), "--out", str(root), "--quiet"]) == 0
+    assert "0 of 12 tasks run" in capsys.readouterr().out
+    assert len(drawn) == 1 and (root / "report.html").stat().st_size > 1000
+    assert all((root / "figures" / f"{name}.png").exists() for name in FIGURES)
+
+
 def test_rerun_skips_and_failures_are_reported(tiny, tmp_path, monkeypatch):
     marker = next(tiny.glob("tasks/*/done"))
     before = marker.stat().st_mtime_ns

@@ -32,12 +32,10 @@ def cmd_study_run(args):
         return 5
     if not args.no_report:
         from ..studies.results import collect
-        from ..viz.figures import make_figures
         from ..viz.report import write_report
 
         res = collect(root)
-        make_figures(res)
-        out["report"] = str(write_report(res))
+        out["report"] = str(write_report(res))  # it draws the figures
     if args.json:
         json.dump(out, sys.stdout, indent=2)
         print()
