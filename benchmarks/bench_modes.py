@@ -84,8 +84,8 @@ def run(args):
                "friction": args.friction, "blas_threads": args.blas_threads, "n_dof": dm.n_dof,
                "nnz": int(d.nnz), "assembly": t_asm + t_d}
         if args.k is None and dm.n_dof <= fricjam.analysis.modes.DENSE_MAX_DOF:
-            row["modes"], m = best(lambda: fricjam.vibrational_modes(pk, friction=args.friction),
-                                   args.repeat)
+            row["modes"], m = best(
+                lambda: fricjam.vibrational_modes(pk, friction=args.friction, method="dense"), args.repeat)
             dense = d.toarray()
             fortran = np.asfortranarray(dense)
             lwork, liwork, _ = la.lapack.dsyevd_lwork(dm.n_dof, compute_v=0, lower=1)

@@ -5,10 +5,10 @@ that stream the whole trailing matrix from memory once per column: at the ~3000 
 of an N = 1000 packing it is memory-bound, and two study workers on two cores slow each other down.
 ``dsyevd_2stage`` (LAPACK >= 3.7) first reduces to a band by matrix-matrix products, then chases
 the band down to tridiagonal in cache: the same eigenvalues (backward stable, to ~1e-14 of the
-largest) 1.5-2x faster at that size on one core (``benchmarks/README.md``).  It has no eigenvector
-path in LAPACK, and SciPy does not wrap it, so it is called through LAPACKE in the BLAS library
-SciPy itself loaded (found by ``threadpoolctl``; SciPy's wheels bundle OpenBLAS, which carries the
-whole of LAPACK).  Where no such library exports it, ``scipy.linalg.eigh(driver="evd")`` is used:
+largest) 1.4-1.8x faster at that size on one core (``benchmarks/README.md``).  It has no eigenvector
+path in LAPACK, and SciPy does not wrap it, so it is called through LAPACKE in a BLAS library the
+process loaded, SciPy's own first (found by ``threadpoolctl``; SciPy's and NumPy's wheels bundle
+OpenBLAS, which carries the whole of LAPACK).  Where no such library exports it, ``scipy.linalg.eigh(driver="evd")`` is used:
 the same numbers to rounding, slower.  Thread limits set through ``threadpoolctl`` apply to both.
 """
 
@@ -32,7 +32,7 @@ def two_stage_driver():
     from threadpoolctl import threadpool_info
 
     libraries = [info["filepath"] for info in threadpool_info() if info["user_api"] == "blas"]
-    libraries.sort(key=lambda path: "scipy.libs" not in path and "scipy_openblas" not in path)
+    libraries.sort(key=lambda path: "scipy.libs" not in path)  # SciPy's wheel's own copy first
     for path in libraries:
         try:
             lib = ctypes.CDLL(path)
