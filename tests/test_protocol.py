@@ -221,8 +221,10 @@ def test_a_killed_pack_command_resumes_to_the_same_packing(tmp_path):
     import sys
     import time
 
-    args = ["--n", "400", "--mu", "0.5", "--pressure", "1e-5", "--seed", "3", "--quiet"]
-    name = "n400_mu0.5_p1e-05_s3.h5"
+    # ~4 s of stepping (176 000 steps) on this project's VM: the kill, 0.5 s after the first
+    # checkpoint, lands well before the end (at p = 1e-5 the whole run took 0.4 s and could finish)
+    args = ["--n", "400", "--mu", "0.5", "--pressure", "1e-7", "--seed", "3", "--quiet"]
+    name = "n400_mu0.5_p1e-07_s3.h5"
     cmd = [sys.executable, "-m", "fricjam", "pack", *args]
     subprocess.run(cmd + ["--out", str(tmp_path / "whole"), "--no-checkpoint"], check=True,
                    capture_output=True, timeout=600)
