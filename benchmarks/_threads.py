@@ -18,3 +18,12 @@ def threads_from_argv(default=1):
                     break
                 counts.append(int(b))
     return str(max(counts, default=default))
+
+
+def blas_kernels():
+    """The kernel set of each OpenBLAS the process loaded (threadpoolctl's ``architecture``, e.g.
+    ``"SkylakeX"`` or ``"Haswell"``): dense LAPACK times depend on it as much as on the CPU, and
+    ``OPENBLAS_CORETYPE`` in the environment overrides OpenBLAS's own choice."""
+    from threadpoolctl import threadpool_info
+
+    return sorted({i.get("architecture", "?") for i in threadpool_info() if i["internal_api"] == "openblas"})

@@ -8,6 +8,7 @@ For each N: the packing is prepared once (cached under ~/.cache/fricjam-bench/pa
   two-stage ``dsyevd_2stage`` that ``vibrational_modes`` calls (the floor of the dense path), and
   ``scipy.linalg.eigh(driver="evr")``, the anchor's call (``../shared/bench/README.md``);
 * ``--blas-threads``: OpenBLAS threads (default: all cores; a study task runs with 1);
+* ``blas_kernels`` in each row: the OpenBLAS kernel set that ran (``OPENBLAS_CORETYPE`` overrides it);
 * above the dense size (or with ``--k``), the lowest k modes by shift-invert.
 
 Example::
@@ -25,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 import scipy.linalg as la
+from _threads import blas_kernels
 from threadpoolctl import threadpool_limits
 
 import fricjam
@@ -82,7 +84,7 @@ def run(args):
         t_d, d = best(dm.matrix, args.repeat)
         row = {"engine": "fricjam", "benchmark": "modes", "N": n, "mu": args.mu, "p": args.p,
                "friction": args.friction, "blas_threads": args.blas_threads, "n_dof": dm.n_dof,
-               "nnz": int(d.nnz), "assembly": t_asm + t_d}
+               "nnz": int(d.nnz), "blas_kernels": blas_kernels(), "assembly": t_asm + t_d}
         if args.k is None and dm.n_dof <= fricjam.analysis.modes.DENSE_MAX_DOF:
             row["modes"], m = best(
                 lambda: fricjam.vibrational_modes(pk, friction=args.friction, method="dense"), args.repeat)
