@@ -9,6 +9,7 @@ import scipy.linalg as la
 from helpers import control, packing_from_engine, slipping
 
 import fricjam
+from fricjam.analysis import lapack
 from fricjam.analysis.dos import density_of_states
 from fricjam.analysis.dynamical import VARIANTS, dynamical_matrix
 from fricjam.analysis.lapack import symmetric_eigenvalues, two_stage_driver
@@ -337,7 +338,7 @@ def test_sparse_lowest_modes_match_dense(frictional_packing):
                                vibrational_modes(frictional_packing, "full").eigenvalues[2:12], rtol=1e-9)
 
 
-def test_two_stage_eigenvalues_equal_the_one_stage_solver(frictional_packing):
+def test_two_stage_eigenvalues_equal_the_one_stage_solver(frictional_packing, monkeypatch):
     """dsyevd_2stage (the dense eigenvalue path) against dsyevd: both backward stable, so on a
     dynamical matrix they agree to a few ulp of the largest eigenvalue (tolerance 1e-13), and on a
     matrix built with a known spectrum over eight decades they both recover it to 1e-13 of its
@@ -345,15 +346,22 @@ def test_two_stage_eigenvalues_equal_the_one_stage_solver(frictional_packing):
     assert two_stage_driver() is not None  # SciPy's bundled OpenBLAS exports it: the fast path is the one tested
     a = dynamical_matrix(frictional_packing).matrix().toarray()
     ref = la.eigh(a, eigvals_only=True, driver="evd")
-    assert np.max(np.abs(symmetric_eigenvalues(a.copy()) - ref)) <= 1e-13 * ref[-1]
+    fast = symmetric_eigenvalues(a.copy(), two_stage=True)
+    assert np.max(np.abs(fast - ref)) <= 1e-13 * ref[-1]
+    assert not np.array_equal(fast, ref)  # other roundings: the two drivers can be told apart
     np.testing.assert_array_equal(symmetric_eigenvalues(a.copy(), two_stage=False), ref)
+    # by default the driver follows the order: one-stage below TWO_STAGE_MIN_ORDER, two-stage from it
+    assert len(a) < lapack.TWO_STAGE_MIN_ORDER
+    np.testing.assert_array_equal(symmetric_eigenvalues(a.copy()), ref)
+    monkeypatch.setattr(lapack, "TWO_STAGE_MIN_ORDER", len(a))
+    np.testing.assert_array_equal(symmetric_eigenvalues(a.copy()), fast)
     rng = np.random.default_rng(0)
     q, _ = np.linalg.qr(rng.standard_normal((300, 300)))
     w = np.concatenate([[0.0, 0.0], np.geomspace(1e-8, 1.0, 298)])
     b = (q * w) @ q.T
     lower = np.tril(b) + np.triu(rng.standard_normal(b.shape), 1)  # garbage above the diagonal
     for order in "CF":
-        lam = symmetric_eigenvalues(np.array(lower, order=order))
+        lam = symmetric_eigenvalues(np.array(lower, order=order), two_stage=True)
         assert np.max(np.abs(lam - w)) <= 1e-13
     with pytest.raises(ValueError, match="square float64"):
         symmetric_eigenvalues(np.ones((3, 4)))

@@ -5,7 +5,10 @@ that stream the whole trailing matrix from memory once per column: at the ~3000 
 of an N = 1000 packing it is memory-bound, and two study workers on two cores slow each other down.
 ``dsyevd_2stage`` (LAPACK >= 3.7) first reduces to a band by matrix-matrix products, then chases
 the band down to tridiagonal in cache: the same eigenvalues (backward stable, to ~1e-14 of the
-largest) 1.4-1.8x faster at that size on one core (``benchmarks/README.md``).  It has no eigenvector
+largest) 1.4-1.8x faster at that size on one core (``benchmarks/README.md``).  Below ~2000 it is the
+slower of the two (0.6x at n = 300, 0.7-0.8x at 1000, even at 2000, on one core with either of
+OpenBLAS's kernel sets): its band stage does not pay for itself on a matrix that fits in cache,
+so by default it is used from :data:`TWO_STAGE_MIN_ORDER` up.  It has no eigenvector
 path in LAPACK, and SciPy does not wrap it, so it is called through LAPACKE in a BLAS library the
 process loaded, SciPy's own first (found by ``threadpoolctl``; SciPy's and NumPy's wheels bundle
 OpenBLAS, which carries the whole of LAPACK).  Where no such library exports it, ``scipy.linalg.eigh(driver="evd")`` is used:
@@ -18,6 +21,8 @@ import functools
 import numpy as np
 import scipy.linalg as la
 
+#: the order from which ``symmetric_eigenvalues`` takes the two-stage driver by default
+TWO_STAGE_MIN_ORDER = 2000
 #: LAPACKE's matrix layout code for column-major storage
 _COL_MAJOR = 102
 #: symbol names of the two-stage driver, by integer width of the library's interface
@@ -49,15 +54,16 @@ def two_stage_driver():
     return None
 
 
-def symmetric_eigenvalues(a, two_stage=True):
+def symmetric_eigenvalues(a, two_stage=None):
     """Every eigenvalue of a real symmetric matrix, ascending; ``a`` is overwritten.
 
     Parameters
     ----------
     a : ndarray, shape (n, n), float64
         The matrix (only its lower triangle is read); destroyed on return.
-    two_stage : bool
-        Use ``dsyevd_2stage`` where available (default); False forces ``dsyevd``.
+    two_stage : bool, optional
+        True: ``dsyevd_2stage`` where available; False: ``dsyevd``; None (default): the faster of
+        the two for the size, ``dsyevd_2stage`` from ``n >= TWO_STAGE_MIN_ORDER``.
 
     Returns
     -------
@@ -72,6 +78,8 @@ def symmetric_eigenvalues(a, two_stage=True):
     if a.ndim != 2 or a.shape[0] != a.shape[1] or a.dtype != np.float64:
         raise ValueError(f"a must be a square float64 matrix, got shape {a.shape} and {a.dtype}")
     n = a.shape[0]
+    if two_stage is None:
+        two_stage = n >= TWO_STAGE_MIN_ORDER
     driver = two_stage_driver() if two_stage else None
     if driver is None or n == 0:
         return la.eigh(a, eigvals_only=True, driver="evd", overwrite_a=True, check_finite=False)
