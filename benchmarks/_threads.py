@@ -26,4 +26,5 @@ def blas_kernels():
     ``OPENBLAS_CORETYPE`` in the environment overrides OpenBLAS's own choice."""
     from threadpoolctl import threadpool_info
 
-    return sorted({i.get("architecture", "?") for i in threadpool_info() if i["internal_api"] == "openblas"})
+    return sorted({i.get("architecture", "?") for i in threadpool_info()
+                   if i["internal_api"] == "openblas"})

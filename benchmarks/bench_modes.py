@@ -97,7 +97,8 @@ def run(args):
                                          liwork=liwork), args.repeat)
             w = out[0]
             copies = iter([fortran.copy(order="F") for _ in range(args.repeat)])  # it destroys its input
-            row["lapack_dsyevd_2stage"], w2 = best(lambda: symmetric_eigenvalues(next(copies), two_stage=True), args.repeat)
+            row["lapack_dsyevd_2stage"], w2 = best(
+                lambda: symmetric_eigenvalues(next(copies), two_stage=True), args.repeat)
             row["two_stage_speedup"] = row["lapack_dsyevd"] / row["lapack_dsyevd_2stage"]
             row["max_eig_diff_2stage"] = float(np.max(np.abs(np.sort(w) - w2)) / w.max())
             row["scipy_evr"], _ = best(

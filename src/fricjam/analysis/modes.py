@@ -8,9 +8,10 @@ is reported.
 Methods (``method``):
 
 ``"dense"``
-    the whole spectrum by dense LAPACK (``dsyevd_2stage`` from 2000 dof, ``dsyevd``
-    below, for the eigenvalues of the symmetric variants, :mod:`fricjam.analysis.lapack`; ``dsyevd`` with eigenvectors; ``dgeev`` for
-    ``"full"``), up to :data:`DENSE_MAX_DOF` degrees of freedom (about 1.7 GiB of matrix);
+    the whole spectrum by dense LAPACK (for the eigenvalues of the symmetric variants
+    ``dsyevd_2stage`` from 2000 dof and ``dsyevd`` below, :mod:`fricjam.analysis.lapack`;
+    ``dsyevd`` with eigenvectors; ``dgeev`` for ``"full"``), up to :data:`DENSE_MAX_DOF` degrees
+    of freedom (about 1.7 GiB of matrix);
 ``"slice"``
     every mode below ``omega_max``, exactly and each once (:mod:`fricjam.analysis.slicing`: shift-invert
     Lanczos slices checked by Sylvester inertia counts); symmetric variants only;
