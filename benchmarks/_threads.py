@@ -1,5 +1,6 @@
-"""The thread count a benchmark asks numba for, read from its command line before numba starts
-(numba fixes ``NUMBA_NUM_THREADS`` when it is imported)."""
+"""What a benchmark row must say about the threads and kernels it ran on: the thread count it asks
+numba for, read from its command line before numba starts (numba fixes ``NUMBA_NUM_THREADS`` when
+it is imported), and the OpenBLAS kernel set that ran."""
 
 import sys
 

@@ -5,7 +5,9 @@ For each N: the packing is prepared once (cached under ~/.cache/fricjam-bench/pa
 * ``assembly``: contact table from the engine kernel, network, sparse K and D (best of repeats);
 * ``modes``: :func:`fricjam.vibrational_modes`, the whole user-facing call (assembly + solve);
 * ``lapack``: ``scipy.linalg.lapack.dsyevd`` (eigenvalues only) on the same dense D, LAPACK's
-  two-stage ``dsyevd_2stage`` that ``vibrational_modes`` calls (the floor of the dense path), and
+  two-stage ``dsyevd_2stage``; ``vibrational_modes`` calls the latter from
+  ``TWO_STAGE_MIN_ORDER`` dof and the former below, and that one is the floor of the dense path
+  (``overhead_vs_lapack``); and
   ``scipy.linalg.eigh(driver="evr")``, the anchor's call (``../shared/bench/README.md``);
 * ``--blas-threads``: OpenBLAS threads (default: all cores; a study task runs with 1);
 * ``blas_kernels`` in each row: the OpenBLAS kernel set that ran (``OPENBLAS_CORETYPE`` overrides it);
@@ -31,7 +33,7 @@ from threadpoolctl import threadpool_limits
 
 import fricjam
 from fricjam.analysis.dynamical import dynamical_matrix
-from fricjam.analysis.lapack import symmetric_eigenvalues
+from fricjam.analysis.lapack import TWO_STAGE_MIN_ORDER, symmetric_eigenvalues
 
 CACHE = Path.home() / ".cache" / "fricjam-bench" / "packings"
 
@@ -104,7 +106,8 @@ def run(args):
             row["scipy_evr"], _ = best(
                 lambda: la.eigh(dense, eigvals_only=True, driver="evr"), args.repeat)
             row["max_eig_diff"] = float(np.max(np.abs(np.sort(w) - m.eigenvalues)) / w.max())
-            row["overhead_vs_lapack"] = row["modes"] / row["lapack_dsyevd_2stage"]
+            floor = "lapack_dsyevd_2stage" if dm.n_dof >= TWO_STAGE_MIN_ORDER else "lapack_dsyevd"
+            row["overhead_vs_lapack"] = row["modes"] / row[floor]
         else:
             k = args.k or fricjam.analysis.modes.DEFAULT_K
             row["k"] = k

@@ -1,4 +1,5 @@
-"""All eigenvalues of a dense real symmetric matrix, by LAPACK's two-stage tridiagonalization.
+"""All eigenvalues of a dense real symmetric matrix, by LAPACK's two-stage tridiagonalization
+where it is the faster.
 
 ``dsyevd`` reduces the matrix to tridiagonal form with half of its flops in matrix-vector products
 that stream the whole trailing matrix from memory once per column: at the ~3000 degrees of freedom
@@ -8,11 +9,12 @@ the band down to tridiagonal in cache: the same eigenvalues (backward stable, to
 largest) 1.4-1.8x faster at that size on one core (``benchmarks/README.md``).  Below ~2000 it is the
 slower of the two (0.6x at n = 300, 0.7-0.8x at 1000, even at 2000, on one core with either of
 OpenBLAS's kernel sets): its band stage does not pay for itself on a matrix that fits in cache,
-so by default it is used from :data:`TWO_STAGE_MIN_ORDER` up.  It has no eigenvector
-path in LAPACK, and SciPy does not wrap it, so it is called through LAPACKE in a BLAS library the
-process loaded, SciPy's own first (found by ``threadpoolctl``; SciPy's and NumPy's wheels bundle
-OpenBLAS, which carries the whole of LAPACK).  Where no such library exports it, ``scipy.linalg.eigh(driver="evd")`` is used:
-the same numbers to rounding, slower.  Thread limits set through ``threadpoolctl`` apply to both.
+so by default it is used from :data:`TWO_STAGE_MIN_ORDER` up.  It has no eigenvector path in
+LAPACK, and SciPy does not wrap it, so it is called through LAPACKE in a BLAS library the process
+loaded, SciPy's own first (found by ``threadpoolctl``; SciPy's and NumPy's wheels bundle OpenBLAS,
+which carries the whole of LAPACK).  Where no such library exports it,
+``scipy.linalg.eigh(driver="evd")`` is used: the same numbers to rounding, slower.  Thread limits
+set through ``threadpoolctl`` apply to both.
 """
 
 import ctypes
