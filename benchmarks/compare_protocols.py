@@ -3,12 +3,13 @@
 against the stored packings of an earlier recipe.
 
 The grid is the one the performance issue names: N = 512; mu = 0.1, 1, inf; p = 1e-6, 1e-5,
-1e-3; seeds 0 ... S-1 (12 stored per state in ``data/protocol1_n512.jsonl``, made by fricjam 0.1,
-and ``data/protocol2_n512.jsonl``, made by the fricjam-2 recipe, both on this project's 2-core
-machine).  Per state and quantity, the difference of the means is compared with its standard
+1e-3; seeds 0 ... S-1 (12 or more stored per state in ``data/protocol1_n512.jsonl``, made by
+fricjam 0.1, and ``data/protocol2_n512.jsonl`` and ``data/protocol3_n512.jsonl``, made by the
+fricjam-2 and fricjam-3 recipes, all on this project's 2-core machine).  Per state and quantity, the difference of the means is compared with its standard
 error sqrt(s_a^2 / n_a + s_b^2 / n_b): a difference within 2 standard errors is consistent with
 no change (about one comparison in twenty misses by chance; rerun it with more seeds before
-concluding).
+concluding).  ``identical`` counts the seeds whose packing is the same in both files (steps, phi
+and z equal): a recipe that changes only some trajectories leaves the others bit for bit.
 
     python benchmarks/compare_protocols.py --seeds 12 --out protocol3_n512.jsonl   # run, compare
     python benchmarks/compare_protocols.py --new protocol3_n512.jsonl --reference 2 # compare only
@@ -24,7 +25,7 @@ from collections import defaultdict
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-REFERENCES = {1: HERE / "data" / "protocol1_n512.jsonl", 2: HERE / "data" / "protocol2_n512.jsonl"}
+REFERENCES = {v: HERE / "data" / f"protocol{v}_n512.jsonl" for v in (1, 2, 3)}
 GRID = [(p, mu) for p in (1e-3, 1e-5, 1e-6) for mu in (0.1, 1.0, math.inf)]
 QUANTITIES = ("z", "phi", "mobilized_fraction")
 
@@ -73,12 +74,14 @@ def stats(values):
 def compare(reference, new, seeds=None):
     """Per (mu, p, quantity): means, difference, its standard error, and the verdict."""
     groups = defaultdict(lambda: ([], []))
+    packings = defaultdict(lambda: ({}, {}))
     for side, rows in ((0, reference), (1, new)):
         for r in rows:
             if not r["converged"] or (seeds is not None and r["seed"] >= seeds):
                 continue
             for q in QUANTITIES:
                 groups[r["mu"], r["p"], q][side].append(r[q])
+            packings[r["mu"], r["p"]][side][r["seed"]] = (r["steps"], r["phi"], r["z"])
     out = []
     for (mu, p, q), (a, b) in sorted(groups.items(), key=lambda kv: (str(kv[0][0]), kv[0][1], kv[0][2])):
         if len(a) < 2 or len(b) < 2:
@@ -87,8 +90,10 @@ def compare(reference, new, seeds=None):
         mb, vb, nb = stats(b)
         se = math.sqrt(va / na + vb / nb)
         diff = mb - ma
+        ref, now = packings[mu, p]
         out.append({"mu": mu, "p": p, "quantity": q, "reference": ma, "new": mb, "n_reference": na,
-                    "n_new": nb, "difference": diff, "se": se,
+                    "n_new": nb, "identical": sum(ref.get(s) == v for s, v in now.items()),
+                    "difference": diff, "se": se,
                     "sigmas": abs(diff) / se if se > 0 else (0.0 if diff == 0 else math.inf),
                     "consistent": abs(diff) <= 2 * se})
     return out
@@ -118,12 +123,13 @@ def main():
         json.dump(table, sys.stdout, indent=1)
         print()
         return
-    print(f"{'mu':>5} {'p':>7} {'quantity':>19} {f'protocol {a.reference}':>11} {'new':>11} {'diff':>10} "
-          f"{'SE':>9} {'|d|/SE':>7}  verdict")
+    name = "reference" if a.reference_file else f"protocol {a.reference}"
+    print(f"{'mu':>5} {'p':>7} {'quantity':>19} {name:>11} {'new':>11} {'diff':>10} "
+          f"{'SE':>9} {'|d|/SE':>7} {'identical':>9}  verdict")
     for r in table:
         print(f"{r['mu']!s:>5} {r['p']:>7g} {r['quantity']:>19} {r['reference']:>11.5f} "
-              f"{r['new']:>11.5f} {r['difference']:>+10.5f} {r['se']:>9.5f} {r['sigmas']:>7.2f}  "
-              f"{'consistent' if r['consistent'] else 'DIFFERENT'}")
+              f"{r['new']:>11.5f} {r['difference']:>+10.5f} {r['se']:>9.5f} {r['sigmas']:>7.2f} "
+              f"{r['identical']:>4}/{r['n_new']:<4}  {'consistent' if r['consistent'] else 'DIFFERENT'}")
     bad = [r for r in table if not r["consistent"]]
     print(f"{len(table) - len(bad)} of {len(table)} comparisons within 2 standard errors")
 

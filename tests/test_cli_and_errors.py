@@ -96,6 +96,8 @@ def test_bad_api_input():
         fricjam.Protocol(shape="cube")
     with pytest.raises(ValueError, match="gamma"):
         fricjam.Protocol(gamma=-1.0)
+    with pytest.raises(ValueError, match="quench_window must be True or False"):
+        fricjam.Protocol(quench_window="yes")
     with pytest.raises(ValueError, match="force"):
         fricjam.Tolerances(force=0)
     with pytest.raises(TypeError):

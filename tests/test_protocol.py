@@ -291,12 +291,13 @@ def test_recipe_fricjam_1_is_fricjam_0_1s_protocol():
 
 
 def test_recipe_fricjam_3_stops_inflating_a_low_target_at_half_of_it():
-    """fricjam-3 (the default) is fricjam-2's trajectory, bit for bit, at and above p_liquid;
-    below it, its inflation at the target's rates ends within 50 % of the target where
-    fricjam-2's goes on to 2 %, and both converge.  Each packing stores its recipe's version."""
-    two = Protocol(recipe="fricjam-2")
-    assert Protocol().recipe == "fricjam-3" and two.inflate_tol_liquid == two.inflate_tol == 0.02
-    a, b = fricjam.prepare(64, 0.5, 1e-3, seed=3), fricjam.prepare(64, 0.5, 1e-3, seed=3, protocol=two)
+    """fricjam-3 is fricjam-2's trajectory, bit for bit, at and above p_liquid; below it, its
+    inflation at the target's rates ends within 50 % of the target where fricjam-2's goes on to
+    2 %, and both converge.  Each packing stores its recipe's version."""
+    two, three = Protocol(recipe="fricjam-2"), Protocol(recipe="fricjam-3")
+    assert two.inflate_tol_liquid == two.inflate_tol == 0.02 and three.inflate_tol_liquid == 0.5
+    a = fricjam.prepare(64, 0.5, 1e-3, seed=3, protocol=three)
+    b = fricjam.prepare(64, 0.5, 1e-3, seed=3, protocol=two)
     for name in fricjam.Packing.ARRAYS:
         assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
     ratios = {}
@@ -310,3 +311,45 @@ def test_recipe_fricjam_3_stops_inflating_a_low_target_at_half_of_it():
         assert abs(ratios[recipe] - 1) < tol
         check_criteria(pk)
     assert abs(ratios["fricjam-3"] - 1) > 0.02  # it stopped early (or this test checks nothing)
+
+
+def test_a_window_failed_on_the_kinetic_criterion_alone_is_followed_by_a_quenched_one():
+    """fricjam-4 (the default) is fricjam-3's trajectory until a confirmation window fails on
+    the kinetic criterion alone.  Then, instead of relaxing again under FIRE, it stops every grain
+    and runs the next window under the damped dynamics, and that window converges.  The case: N =
+    64, mu = inf, p = 1e-6, seed 9, whose first window ends balanced and at the target pressure
+    with FIRE's kinetic energy above the tolerance."""
+    from fricjam.dem.integrate import MODE_MD
+    from fricjam.dem.prepare import random_start
+    from fricjam.dem.protocol import Preparation
+
+    n, mu, p, seed = 64, math.inf, 1e-6, 9
+    assert Protocol().recipe == "fricjam-4" and Protocol().quench_window
+    assert not Protocol(recipe="fricjam-3").quench_window
+    three = fricjam.prepare(n, mu, p, seed=seed, protocol=Protocol(recipe="fricjam-3"))
+    four = fricjam.prepare(n, mu, p, seed=seed)
+    assert four.protocol["version"] == 4 and three.protocol["version"] == 3
+    s3, s4 = three.convergence.stages, four.convergence.stages
+    k = next(i for i, st in enumerate(s4) if st["note"].startswith("quenched"))
+    drop_wall = lambda stages: [{**st, "wall": 0.0} for st in stages]  # noqa: E731
+    assert drop_wall(s3[:k]) == drop_wall(s4[:k]) and s4[k - 1]["stage"] == "confirm"
+    assert s3[k]["stage"] == "relax" and s3[k]["note"] == "the confirmation window failed"
+    assert s4[k]["stage"] == "confirm" and s4[k]["steps"] == Tolerances().window
+    assert four.converged and len(s4) == k + 1  # the quenched window converged
+    check_criteria(four)
+    assert sum(st["steps"] for st in s4) == four.convergence.steps
+
+    # the quench itself: the grains are at rest when the window opens, and it runs damped
+    law = fricjam.ContactLaw(mu=mu)
+    prep = Preparation(random_start(n, law, Protocol(), seed), law, Protocol(), Tolerances(), p)
+    while not prep.record["quenched"]:
+        prep.advance()
+    e = prep.engine
+    assert prep.stage == "confirm" and not e.vel.any() and not e.omega.any()
+    modes = []
+    run = e.run
+    e.run = lambda steps, ctl: (modes.append(ctl.mode), run(steps, ctl))
+    prep.run()
+    assert set(modes) == {MODE_MD}
+    assert prep.record["reason"] == "converged" and e.steps == four.convergence.steps
+    assert three.convergence.steps > four.convergence.steps

@@ -242,7 +242,8 @@ def test_a_changed_protocol_reruns_every_task(tmp_path, monkeypatch):
     assert pending(study, tmp_path) == []
     old = {t.packing_id for t in study.tasks()}
     versions = fricjam.dem.settings.RECIPE_VERSIONS
-    monkeypatch.setitem(versions, "fricjam-3", versions["fricjam-3"] + 10)
+    default = fricjam.dem.settings.RECIPES[0]
+    monkeypatch.setitem(versions, default, versions[default] + 10)
     assert {t.packing_id for t in study.tasks()}.isdisjoint(old)
     assert len(pending(study, tmp_path)) == 2  # every task runs again ...
     for t in study.tasks():

@@ -92,7 +92,7 @@ def prepare(n, mu=None, pressure=None, seed=0, *, law=None, protocol=None, toler
         raise ValueError(f"checkpoint_every must be a number of seconds >= 0, got {checkpoint_every!r}")
 
     if checkpoint is not None and protocol.recipe == "fricjam-1":
-        raise ValueError("checkpoints need the fricjam-3 or fricjam-2 recipe, not 'fricjam-1'")
+        raise ValueError("checkpoints need a recipe from fricjam-2 on, not 'fricjam-1'")
     paths = [None] * len(targets)
     if trajectory is not None:
         many = [trajectory] if isinstance(trajectory, (str, Path)) else list(trajectory)
@@ -104,7 +104,7 @@ def prepare(n, mu=None, pressure=None, seed=0, *, law=None, protocol=None, toler
             raise ValueError("a trajectory and a checkpoint do not go together (a resumed run "
                              "would lose the frames before the interruption)")
         if protocol.recipe == "fricjam-1":
-            raise ValueError("trajectories need the fricjam-3 or fricjam-2 recipe, not 'fricjam-1'")
+            raise ValueError("trajectories need a recipe from fricjam-2 on, not 'fricjam-1'")
     meta = {"protocol": asdict(protocol), "tolerances": asdict(tolerances), "ladder": bool(ladder),
             "version": RECIPE_VERSIONS[protocol.recipe]}
     Recipe = Fricjam1 if protocol.recipe == "fricjam-1" else Preparation

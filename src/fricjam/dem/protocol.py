@@ -35,7 +35,15 @@ recorded with its steps and wall time in ``Packing.convergence.stages``:
    recovered from as in stage 3, and the record says so.
 5. **confirm.** One window of relaxation steps at the end: the packing is converged when every
    criterion of :class:`~fricjam.dem.settings.Tolerances` holds at its end and the force-bearing network did not change
-   over it; otherwise back to stage 3.
+   over it; otherwise back to stage 3.  A window that failed on the kinetic criterion alone
+   (forces and torques balanced, pressure at the target, network unchanged) is followed, with
+   ``quench_window`` (fricjam-4), by a **quenched** one: every grain is stopped and the window
+   runs under the damped dynamics.  FIRE is not a dynamics whose kinetic energy measures the
+   distance to equilibrium: along a soft mode of a nearly isostatic packing its velocity decays
+   only at its restarts, and fricjam-3 has been seen to fail 67 windows in a row (100 000 of a
+   packing's 299 000 steps, N = 1000, mu = 0, p = 1e-6) at force residuals 25 times inside the
+   tolerance.  Under the damped dynamics from rest the kinetic energy follows the residual
+   forces (terminal velocity F / (m gamma)).
 6. **Store.** Lengths are rescaled to mean diameter 1 (p / (E_eff <D>) and f_t / f_n are
    invariant), the contact table is re-evaluated on the stored state and the diagnostics are
    measured on it.
@@ -58,8 +66,10 @@ never mixes packings of two recipes.  Version 1 (``fricjam-1``, fricjam 0.1) inf
 ``c_dt = 0.15``, FIRE 1.0 with ``c_fire = 0.5`` and secant corrections without a bracket, and
 gave up when the packing unjammed repeatedly; it did not reach p <~ 1e-6.  Version 2
 (``fricjam-2``) is this module with ``inflate_tol_liquid = inflate_tol = 0.02``; version 3
-(``fricjam-3``, the default) ends the inflation of targets below ``p_liquid`` at 50 % of the
-target, and is the same trajectory as version 2, bit for bit, at and above ``p_liquid``.
+(``fricjam-3``) ends the inflation of targets below ``p_liquid`` at 50 % of the target, and is
+the same trajectory as version 2, bit for bit, at and above ``p_liquid``.  Version 4
+(``fricjam-4``, the default) adds the quenched confirmation window of stage 5, and is the same
+trajectory as version 3, bit for bit, until a window fails on the kinetic criterion alone.
 ``benchmarks/compare_protocols.py`` compares each with the one before (z, phi and the mobilized
 fraction; benchmarks/README.md).
 """
@@ -160,6 +170,7 @@ class Preparation:
             and engine.packing_fraction() < protocol.phi_liquid else None,
             "corrections": 0, "recoveries": 0, "lo": None, "hi": None, "clipped": None,
             "up": 0.0, "aim": None, "relaxed": [], "window": 0, "network": None,
+            "quenched": False,
             "finished": False, "stable": False, "reason": "", "wall": 0.0}
         if record is None:
             self._open("inflate", "the liquid" if self.record["drive"] else "")
@@ -188,6 +199,11 @@ class Preparation:
                             "note": note})
         if stage in ("relax", "correct"):
             self.engine.reset_fire(self._ctl(self.relax_mode, False))
+        elif stage == "confirm" and r.get("quenched"):
+            e = self.engine
+            e.vel[:] = 0.0
+            e.omega[:] = 0.0
+            e.reset_dt(self._ctl(MODE_MD, False))
         elif stage == "inflate":
             self.engine.reset_dt(self._ctl(MODE_MD, True))
 
@@ -247,6 +263,8 @@ class Preparation:
         stage = self.stage
         if stage == "inflate":
             ctl = self._ctl(MODE_MD, True)
+        elif stage == "confirm" and r.get("quenched"):
+            ctl = self._ctl(MODE_MD, False)
         else:
             ctl = self._ctl(self.relax_mode, False)
         n = min(pr.chunk, pr.max_steps - used)
@@ -323,9 +341,17 @@ class Preparation:
         if r["window"] < tol.window:
             return
         res = residuals(e, self.p_target, self.law.frictional)
-        if is_converged(res, tol) and sorted(res["network"]) == r["network"]:
+        same = sorted(res["network"]) == r["network"]
+        if is_converged(res, tol) and same:
             self._finish("converged", stable=True)
+        elif self.protocol.quench_window and same and is_balanced(res, tol) \
+                and res["pressure_error"] < tol.pressure:
+            # only the kinetic criterion failed: stop the grains, damped dynamics for the window
+            r["window"], r["quenched"] = 0, True
+            self._open("confirm", f"quenched: kinetic energy {res['kinetic']:.3g} after the "
+                                  "last window")
         else:
+            r["quenched"] = False
             r["clipped"], r["up"], r["aim"] = None, 0.0, None
             self._open("relax", "the confirmation window failed")
 

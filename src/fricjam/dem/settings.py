@@ -14,15 +14,18 @@ from ..core.grains import DISTRIBUTIONS, check_shape
 RELAX_METHODS = ("fire", "damped")
 #: the selectable recipes (:mod:`fricjam.dem.protocol`; fricjam 0.1's: :mod:`fricjam.dem.protocol1`)
 #: and their versions, stored with every packing and part of every study task's identity
-RECIPE_VERSIONS = {"fricjam-3": 3, "fricjam-2": 2, "fricjam-1": 1}
+RECIPE_VERSIONS = {"fricjam-4": 4, "fricjam-3": 3, "fricjam-2": 2, "fricjam-1": 1}
 RECIPES = tuple(RECIPE_VERSIONS)
 #: version of the default preparation recipe
 PROTOCOL_VERSION = RECIPE_VERSIONS[RECIPES[0]]
 #: defaults of the Protocol fields that depend on the recipe
 RECIPE_DEFAULTS = {
-    "fricjam-3": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600, "inflate_tol_liquid": 0.5},
-    "fricjam-2": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600},
-    "fricjam-1": {"c_dt": 0.15, "c_fire": 0.5, "max_corrections": 40}}
+    "fricjam-4": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600, "inflate_tol_liquid": 0.5,
+                  "quench_window": True},
+    "fricjam-3": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600, "inflate_tol_liquid": 0.5,
+                  "quench_window": False},
+    "fricjam-2": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600, "quench_window": False},
+    "fricjam-1": {"c_dt": 0.15, "c_fire": 0.5, "max_corrections": 40, "quench_window": False}}
 
 
 @dataclass(frozen=True)
@@ -104,6 +107,13 @@ class Protocol:
         target's rates is not quasi-static (its pressure is mostly dynamic: the first relaxation
         at fixed radii unjams the packing), so its slow last approach to the target is not run
         and the corrections find the jammed state (:mod:`fricjam.dem.protocol`).
+    quench_window : bool or None
+        After a confirmation window that failed on the kinetic criterion alone (balanced, at
+        the target pressure, the network unchanged), stop every grain and run the next window
+        under the damped dynamics (True in fricjam-4), rather than relax again under FIRE and
+        open a new window under FIRE (the older recipes).  FIRE's velocity along a soft mode of a
+        nearly isostatic packing decays only at its restarts, so under FIRE such a packing can
+        fail dozens of windows in a row at force residuals far inside the tolerance.
     relax : {"fire", "damped"}
         Relaxation at fixed radii: FIRE 2.0 (Guenole et al. 2020) or the damped dynamics.
     c_dt : float
@@ -120,13 +130,16 @@ class Protocol:
     max_corrections : int
         Largest number of affine pressure corrections.
     max_recoveries : int
-        Largest number of re-inflations of a packing that unjammed (protocols 2 and 3).
-    recipe : {"fricjam-3", "fricjam-2", "fricjam-1"}
-        The preparation recipe (:mod:`fricjam.dem.protocol`): fricjam-3 (default) and
-        fricjam-2 differ only in ``inflate_tol_liquid`` (and so only below ``p_liquid``);
+        Largest number of re-inflations of a packing that unjammed (recipes 2 to 4).
+    recipe : {"fricjam-4", "fricjam-3", "fricjam-2", "fricjam-1"}
+        The preparation recipe (:mod:`fricjam.dem.protocol`): fricjam-4 (default) is fricjam-3
+        with ``quench_window`` (the same trajectory up to a confirmation window failed on the
+        kinetic criterion alone); fricjam-3 and fricjam-2 differ only in
+        ``inflate_tol_liquid`` (and so only below ``p_liquid``);
         fricjam-1 is fricjam 0.1's (:mod:`fricjam.dem.protocol1`, which ignores ``p_slow``,
-        ``grow_max``, ``p_liquid``, ``phi_liquid`` and ``max_recoveries``).  ``c_dt``, ``c_fire``,
-        ``max_corrections`` and ``inflate_tol_liquid`` default to the recipe's values
+        ``grow_max``, ``p_liquid``, ``phi_liquid``, ``max_recoveries`` and ``quench_window``).
+        ``c_dt``, ``c_fire``, ``max_corrections``, ``inflate_tol_liquid`` and ``quench_window``
+        default to the recipe's values
         (:data:`RECIPE_DEFAULTS`).
     """
 
@@ -149,6 +162,7 @@ class Protocol:
     p_switch: float = 0.01
     inflate_tol: float = 0.02
     inflate_tol_liquid: float | None = None
+    quench_window: bool | None = None
     relax: str = "fire"
     c_dt: float | None = None
     c_fire: float | None = None
@@ -157,7 +171,7 @@ class Protocol:
     max_steps: int = 3_000_000
     max_corrections: int | None = None
     max_recoveries: int = 300
-    recipe: str = "fricjam-3"
+    recipe: str = "fricjam-4"
 
     def __post_init__(self):
         if self.recipe not in RECIPES:
@@ -167,6 +181,9 @@ class Protocol:
             if getattr(self, name) is None:
                 object.__setattr__(self, name, value)
         check_shape(self.shape)
+        if not isinstance(self.quench_window, bool):
+            raise ValueError(f"protocol parameter quench_window must be True or False, got "
+                             f"{self.quench_window!r}")
         if self.distribution not in DISTRIBUTIONS:
             raise ValueError(f"distribution must be one of {DISTRIBUTIONS}, got {self.distribution!r}")
         if self.relax not in RELAX_METHODS:
