@@ -353,3 +353,28 @@ def test_a_window_failed_on_the_kinetic_criterion_alone_is_followed_by_a_quenche
     assert set(modes) == {MODE_MD}
     assert prep.record["reason"] == "converged" and e.steps == four.convergence.steps
     assert three.convergence.steps > four.convergence.steps
+
+
+def test_a_preparation_interrupted_in_a_quenched_window_resumes_to_the_same_bits(tmp_path,
+                                                                                   monkeypatch):
+    """The quench is part of the checkpointed record: killed halfway through its quenched window
+    (the case of the test above), the preparation resumes under the damped dynamics, not FIRE,
+    and ends on the same bits."""
+    import fricjam.dem.protocol as protocol
+
+    want = fricjam.prepare(64, math.inf, 1e-6, seed=9)
+    path = tmp_path / "q.checkpoint"
+    original = protocol.Preparation.advance
+
+    def interrupted(self):
+        if self.record["quenched"] and self.record["stages"][-1]["steps"] > 0:
+            raise KeyboardInterrupt  # the checkpoint holds the first chunk of the window
+        original(self)
+
+    monkeypatch.setattr(protocol.Preparation, "advance", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        fricjam.prepare(64, math.inf, 1e-6, seed=9, checkpoint=path, checkpoint_every=0)
+    monkeypatch.setattr(protocol.Preparation, "advance", original)
+    got = fricjam.prepare(64, math.inf, 1e-6, seed=9, checkpoint=path, checkpoint_every=0)
+    assert got == want
+    assert any(st["note"].startswith("quenched") for st in got.convergence.stages)

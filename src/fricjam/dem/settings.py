@@ -112,8 +112,9 @@ class Protocol:
         the target pressure, the network unchanged), stop every grain and run the next window
         under the damped dynamics (True in fricjam-4), rather than relax again under FIRE and
         open a new window under FIRE (the older recipes).  FIRE's velocity along a soft mode of a
-        nearly isostatic packing decays only at its restarts, so under FIRE such a packing can
-        fail dozens of windows in a row at force residuals far inside the tolerance.
+        nearly isostatic packing is removed only where F.v turns negative or at a restart, so
+        under FIRE such a packing can fail dozens of windows in a row at force residuals inside
+        the tolerance.
     relax : {"fire", "damped"}
         Relaxation at fixed radii: FIRE 2.0 (Guenole et al. 2020) or the damped dynamics.
     c_dt : float
@@ -134,13 +135,12 @@ class Protocol:
     recipe : {"fricjam-4", "fricjam-3", "fricjam-2", "fricjam-1"}
         The preparation recipe (:mod:`fricjam.dem.protocol`): fricjam-4 (default) is fricjam-3
         with ``quench_window`` (the same trajectory up to a confirmation window failed on the
-        kinetic criterion alone); fricjam-3 and fricjam-2 differ only in
-        ``inflate_tol_liquid`` (and so only below ``p_liquid``);
-        fricjam-1 is fricjam 0.1's (:mod:`fricjam.dem.protocol1`, which ignores ``p_slow``,
-        ``grow_max``, ``p_liquid``, ``phi_liquid``, ``max_recoveries`` and ``quench_window``).
+        kinetic criterion alone); fricjam-3 and fricjam-2 differ only in ``inflate_tol_liquid``
+        (and so only below ``p_liquid``); fricjam-1 is fricjam 0.1's
+        (:mod:`fricjam.dem.protocol1`, which ignores ``p_slow``, ``grow_max``, ``p_liquid``,
+        ``phi_liquid``, ``max_recoveries`` and ``quench_window``).
         ``c_dt``, ``c_fire``, ``max_corrections``, ``inflate_tol_liquid`` and ``quench_window``
-        default to the recipe's values
-        (:data:`RECIPE_DEFAULTS`).
+        default to the recipe's values (:data:`RECIPE_DEFAULTS`).
     """
 
     phi0: float = 0.4
