@@ -5,15 +5,22 @@ against the stored packings of an earlier recipe.
 The grid is the one the performance issue names: N = 512; mu = 0.1, 1, inf; p = 1e-6, 1e-5,
 1e-3; seeds 0 ... S-1 (12 or more stored per state in ``data/protocol1_n512.jsonl``, made by
 fricjam 0.1, and ``data/protocol2_n512.jsonl`` and ``data/protocol3_n512.jsonl``, made by the
-fricjam-2 and fricjam-3 recipes, all on this project's 2-core machine).  Per state and quantity, the difference of the means is compared with its standard
-error sqrt(s_a^2 / n_a + s_b^2 / n_b): a difference within 2 standard errors is consistent with
-no change (about one comparison in twenty misses by chance; rerun it with more seeds before
-concluding).  ``identical`` counts the seeds whose packing is the same in both files (steps, phi
-and z equal): a recipe that changes only some trajectories leaves the others bit for bit.
+fricjam-2 and fricjam-3 recipes on this project's VM before 2026-12-21, on another CPU type than
+``data/protocol3_n512_zen5.jsonl`` and ``data/protocol4_n512.jsonl``).  Trajectories are the same
+bits only on one CPU type, so a recipe that changes few of them is best compared with the old
+recipe rerun on the same machine (``--recipe``, then ``--reference-file``).  Per state and
+quantity, the difference of the means is compared with its standard error
+sqrt(s_a^2 / n_a + s_b^2 / n_b): a difference within 2 standard errors is consistent with no
+change (about one comparison in twenty misses by chance; rerun it with more seeds before
+concluding).  ``identical`` counts the seeds whose packing has the same steps, phi and z in both
+files (the same packing, but for a coincidence): a recipe that changes only some trajectories
+leaves the others bit for bit.
 
-    python benchmarks/compare_protocols.py --seeds 12 --out protocol3_n512.jsonl   # run, compare
-    python benchmarks/compare_protocols.py --new protocol3_n512.jsonl --reference 2 # compare only
-    python benchmarks/compare_protocols.py --out part.jsonl --first 6 --seeds 12    # seeds 6-11
+    python benchmarks/compare_protocols.py --seeds 12 --out protocol4.jsonl          # run, compare
+    python benchmarks/compare_protocols.py --seeds 12 --out protocol3.jsonl --recipe fricjam-3
+    python benchmarks/compare_protocols.py --new protocol4.jsonl --reference-file protocol3.jsonl
+    python benchmarks/compare_protocols.py --new protocol3_n512.jsonl --reference 2   # compare only
+    python benchmarks/compare_protocols.py --out part.jsonl --first 6 --seeds 12      # seeds 6-11
 """
 
 import argparse
@@ -105,8 +112,8 @@ def main():
     ap.add_argument("--out", default="protocol_new_n512.jsonl", help="where to run the new protocol")
     ap.add_argument("--seeds", type=int, default=12, help="seeds per state (default 12)")
     ap.add_argument("--first", type=int, default=0, help="first seed to run (default 0)")
-    ap.add_argument("--reference", type=int, choices=sorted(REFERENCES), default=2,
-                    help="the recipe compared against (default 2)")
+    ap.add_argument("--reference", type=int, choices=sorted(REFERENCES), default=3,
+                    help="the recipe compared against (default 3; its stored packings)")
     ap.add_argument("--recipe", help="the recipe to run (default: fricjam's default)")
     ap.add_argument("--mu", nargs="+", type=float, help="run only these mu of the grid")
     ap.add_argument("--p", nargs="+", type=float, help="run only these p of the grid")

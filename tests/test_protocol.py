@@ -378,3 +378,40 @@ def test_a_preparation_interrupted_in_a_quenched_window_resumes_to_the_same_bits
     got = fricjam.prepare(64, math.inf, 1e-6, seed=9, checkpoint=path, checkpoint_every=0)
     assert got == want
     assert any(st["note"].startswith("quenched") for st in got.convergence.stages)
+
+
+def test_a_quenched_window_that_fails_again():
+    """A quenched window that fails on the kinetic criterion again is followed by another, the
+    grains stopped once more; one whose network changed goes back to the relaxation of stage 3,
+    under FIRE and no longer quenched.  (The case of the tests above, with the kinetic tolerance
+    and the network record tampered with to make the windows fail.)"""
+    from fricjam.dem.integrate import MODE_FIRE
+    from fricjam.dem.prepare import random_start
+    from fricjam.dem.protocol import Preparation
+
+    law = fricjam.ContactLaw(mu=math.inf)
+    prep = Preparation(random_start(64, law, Protocol(), 9), law, Protocol(), Tolerances(), 1e-6)
+    while not prep.record["quenched"]:
+        prep.advance()
+
+    def next_stage():
+        stages = len(prep.record["stages"])
+        while len(prep.record["stages"]) == stages:
+            prep.advance()
+        return prep.record["stages"][-1]
+
+    prep.tol = Tolerances(kinetic=1e-300)  # no kinetic energy is small enough
+    again = next_stage()
+    assert again["stage"] == "confirm" and again["note"].startswith("quenched")
+    assert prep.record["quenched"] and not prep.engine.vel.any() and not prep.engine.omega.any()
+
+    prep.tol = Tolerances()
+    prep.record["network"] = prep.record["network"][1:]  # a contact "appeared" over the window
+    back = next_stage()
+    assert back == {**back, "stage": "relax", "note": "the confirmation window failed"}
+    assert not prep.record["quenched"]
+    modes = []
+    run = prep.engine.run
+    prep.engine.run = lambda steps, ctl: (modes.append(ctl.mode), run(steps, ctl))
+    prep.advance()
+    assert modes == [MODE_FIRE]

@@ -102,19 +102,21 @@ class Protocol:
     inflate_tol : float
         The inflation stage ends once |p / p_target - 1| < inflate_tol.
     inflate_tol_liquid : float or None
-        The same for targets below ``p_liquid`` (those reached from a compressed liquid): 0.5 in
-        fricjam-3, ``inflate_tol`` in the older recipes.  There the inflation at the
-        target's rates is not quasi-static (its pressure is mostly dynamic: the first relaxation
+        The same for targets below ``p_liquid`` (those reached from a compressed liquid): 0.5 from
+        fricjam-3 on, ``inflate_tol`` in the older recipes.  There the inflation at the target's
+        rates is not quasi-static (its pressure is mostly dynamic: the first relaxation
         at fixed radii unjams the packing), so its slow last approach to the target is not run
         and the corrections find the jammed state (:mod:`fricjam.dem.protocol`).
     quench_window : bool or None
-        After a confirmation window that failed on the kinetic criterion alone (balanced, at
-        the target pressure, the network unchanged), stop every grain and run the next window
-        under the damped dynamics (True in fricjam-4), rather than relax again under FIRE and
-        open a new window under FIRE (the older recipes).  FIRE's velocity along a soft mode of a
-        nearly isostatic packing is removed only where F.v turns negative or at a restart, so
-        under FIRE such a packing can fail dozens of windows in a row at force residuals inside
-        the tolerance.
+        After a confirmation window that failed on the kinetic criterion alone (balanced, at the
+        target pressure, the network unchanged), stop every grain and run the next window under the
+        damped dynamics (True in fricjam-4), rather than relax again and open a new window under
+        the ``relax`` method (the older recipes).  A quenched window that fails on the kinetic
+        criterion again is followed by another (the damped dynamics goes on relaxing the forces);
+        one that fails otherwise goes back to the relaxation.  FIRE's velocity along a soft mode of
+        a nearly isostatic packing is removed only where F.v turns negative or at a restart, so
+        under FIRE such a packing can fail dozens of windows in a row at force residuals inside the
+        tolerance.
     relax : {"fire", "damped"}
         Relaxation at fixed radii: FIRE 2.0 (Guenole et al. 2020) or the damped dynamics.
     c_dt : float
