@@ -199,15 +199,15 @@ class Preparation:
         r["stage"] = stage
         r["stages"].append({"stage": stage, "steps": 0, "wall": 0.0, "p_ratio": None,
                             "note": note})
+        e = self.engine
         if stage in ("relax", "correct"):
-            self.engine.reset_fire(self._ctl(self.relax_mode, False))
-        elif stage == "confirm" and r.get("quenched"):
-            e = self.engine
+            e.reset_fire(self._stage_control())
+        elif stage == "confirm" and r["quenched"]:  # a quenched window starts at rest
             e.vel[:] = 0.0
             e.omega[:] = 0.0
-            e.reset_dt(self._ctl(MODE_MD, False))
+            e.reset_dt(self._stage_control())
         elif stage == "inflate":
-            self.engine.reset_dt(self._ctl(MODE_MD, True))
+            e.reset_dt(self._stage_control())
 
     def _finish(self, reason, stable=False):
         r = self.record
@@ -222,6 +222,15 @@ class Preparation:
     def _ctl(self, mode, inflate):
         return _control(self.engine, self.protocol, self.p_target, self.law, mode, inflate,
                         self.record["drive"] if inflate else None)
+
+    def _stage_control(self):
+        """The dynamics of the current stage: the damped inflation, the damped dynamics of a
+        quenched confirmation window, or the relaxation method (FIRE or damped)."""
+        if self.stage == "inflate":
+            return self._ctl(MODE_MD, True)
+        if self.stage == "confirm" and self.record["quenched"]:
+            return self._ctl(MODE_MD, False)
+        return self._ctl(self.relax_mode, False)
 
     # -- running -----------------------------------------------------------------------------
     def run(self, every=None, on_checkpoint=None):
@@ -263,12 +272,7 @@ class Preparation:
             self._finish(f"step budget of {pr.max_steps} steps exhausted during stage {self.stage!r}")
             return
         stage = self.stage
-        if stage == "inflate":
-            ctl = self._ctl(MODE_MD, True)
-        elif stage == "confirm" and r.get("quenched"):
-            ctl = self._ctl(MODE_MD, False)
-        else:
-            ctl = self._ctl(self.relax_mode, False)
+        ctl = self._stage_control()
         n = min(pr.chunk, pr.max_steps - used)
         if stage == "confirm":
             n = min(n, self.tol.window - r["window"])
