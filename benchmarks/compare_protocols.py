@@ -14,13 +14,16 @@ sqrt(s_a^2 / n_a + s_b^2 / n_b): a difference within 2 standard errors is consis
 change (about one comparison in twenty misses by chance; rerun it with more seeds before
 concluding).  ``identical`` counts the seeds whose packing has the same steps, phi and z in both
 files (the same packing, but for a coincidence): a recipe that changes only some trajectories
-leaves the others bit for bit.
+leaves the others bit for bit.  ``--set`` runs the grid with Protocol fields changed: fricjam-5
+differs from fricjam-4 only from 10 000 grains on (the start's numbering, ``order_min_n``), so
+``--set order_min_n=1`` applies that change at N = 512, to compare with ``--reference 4``.
 
     python benchmarks/compare_protocols.py --seeds 12 --out protocol4.jsonl          # run, compare
     python benchmarks/compare_protocols.py --seeds 12 --out protocol3.jsonl --recipe fricjam-3
     python benchmarks/compare_protocols.py --new protocol4.jsonl --reference-file protocol3.jsonl
     python benchmarks/compare_protocols.py --new protocol3_n512.jsonl --reference 2   # compare only
     python benchmarks/compare_protocols.py --out part.jsonl --first 6 --seeds 12      # seeds 6-11
+    python benchmarks/compare_protocols.py --out o.jsonl --set order_min_n=1 --reference 4
 """
 
 import argparse
@@ -32,7 +35,7 @@ from collections import defaultdict
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-REFERENCES = {v: HERE / "data" / f"protocol{v}_n512.jsonl" for v in (1, 2, 3)}
+REFERENCES = {v: HERE / "data" / f"protocol{v}_n512.jsonl" for v in (1, 2, 3, 4)}
 GRID = [(p, mu) for p in (1e-3, 1e-5, 1e-6) for mu in (0.1, 1.0, math.inf)]
 QUANTITIES = ("z", "phi", "mobilized_fraction")
 
@@ -41,12 +44,13 @@ def label(mu):
     return "inf" if mu == "inf" or (isinstance(mu, float) and math.isinf(mu)) else float(mu)
 
 
-def run(out, seeds, n=512, first=0, recipe=None, grid=GRID):
+def run(out, seeds, n=512, first=0, recipe=None, grid=GRID, fields=None):
     """Prepare the states of ``grid`` for seeds ``first ... seeds - 1`` with a recipe (default:
-    the installed fricjam's default), one JSON line per packing in ``out``."""
+    the installed fricjam's default) and the Protocol ``fields`` set, one JSON line per packing
+    in ``out``."""
     import fricjam
 
-    protocol = fricjam.Protocol() if recipe is None else fricjam.Protocol(recipe=recipe)
+    protocol = fricjam.Protocol(**({} if recipe is None else {"recipe": recipe}), **(fields or {}))
     done = {(r["mu"], r["p"], r["seed"]) for r in read(out)} if Path(out).exists() else set()
     for seed in range(first, seeds):
         for p, mu in grid:
@@ -112,9 +116,11 @@ def main():
     ap.add_argument("--out", default="protocol_new_n512.jsonl", help="where to run the new protocol")
     ap.add_argument("--seeds", type=int, default=12, help="seeds per state (default 12)")
     ap.add_argument("--first", type=int, default=0, help="first seed to run (default 0)")
-    ap.add_argument("--reference", type=int, choices=sorted(REFERENCES), default=3,
-                    help="the recipe compared against (default 3; its stored packings)")
+    ap.add_argument("--reference", type=int, choices=sorted(REFERENCES), default=4,
+                    help="the recipe compared against (default 4; its stored packings)")
     ap.add_argument("--recipe", help="the recipe to run (default: fricjam's default)")
+    ap.add_argument("--set", nargs="+", default=[], metavar="FIELD=VALUE",
+                    help="Protocol fields of the run, e.g. order_min_n=1 (values read as JSON)")
     ap.add_argument("--mu", nargs="+", type=float, help="run only these mu of the grid")
     ap.add_argument("--p", nargs="+", type=float, help="run only these p of the grid")
     ap.add_argument("--reference-file", help="JSON lines to compare against instead of --reference")
@@ -122,7 +128,9 @@ def main():
     a = ap.parse_args()
     if a.new is None:
         grid = [(p, mu) for p, mu in GRID if (a.mu is None or mu in a.mu) and (a.p is None or p in a.p)]
-        run(a.out, a.seeds, first=a.first, recipe=a.recipe, grid=grid)
+        fields = dict(kv.split("=", 1) for kv in a.set)
+        run(a.out, a.seeds, first=a.first, recipe=a.recipe, grid=grid,
+            fields={k: json.loads(v) for k, v in fields.items()})
         a.new = a.out
     reference = read(a.reference_file or REFERENCES[a.reference])
     table = compare(reference, read(a.new), a.seeds)

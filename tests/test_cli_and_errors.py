@@ -98,6 +98,9 @@ def test_bad_api_input():
         fricjam.Protocol(gamma=-1.0)
     with pytest.raises(ValueError, match="quench_window must be True or False"):
         fricjam.Protocol(quench_window="yes")
+    for bad in (-1, 2.5, True):
+        with pytest.raises(ValueError, match="order_min_n must be an integer >= 0"):
+            fricjam.Protocol(order_min_n=bad)
     with pytest.raises(ValueError, match="force"):
         fricjam.Tolerances(force=0)
     with pytest.raises(TypeError):

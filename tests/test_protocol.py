@@ -314,7 +314,7 @@ def test_recipe_fricjam_3_stops_inflating_a_low_target_at_half_of_it():
 
 
 def test_a_window_failed_on_the_kinetic_criterion_alone_is_followed_by_a_quenched_one():
-    """fricjam-4 (the default) is fricjam-3's trajectory until a confirmation window fails on
+    """fricjam-4 (and so the default below 10 000 grains) is fricjam-3's trajectory until a confirmation window fails on
     the kinetic criterion alone.  Then, instead of relaxing again under FIRE, it stops every grain
     and runs the next window under the damped dynamics, and that window converges.  The case: N =
     64, mu = inf, p = 1e-6, seed 9, whose first window ends balanced and at the target pressure
@@ -324,10 +324,10 @@ def test_a_window_failed_on_the_kinetic_criterion_alone_is_followed_by_a_quenche
     from fricjam.dem.protocol import Preparation
 
     n, mu, p, seed = 64, math.inf, 1e-6, 9
-    assert Protocol().recipe == "fricjam-4" and Protocol().quench_window
+    assert Protocol(recipe="fricjam-4").quench_window and Protocol().quench_window
     assert not Protocol(recipe="fricjam-3").quench_window
     three = fricjam.prepare(n, mu, p, seed=seed, protocol=Protocol(recipe="fricjam-3"))
-    four = fricjam.prepare(n, mu, p, seed=seed)
+    four = fricjam.prepare(n, mu, p, seed=seed, protocol=Protocol(recipe="fricjam-4"))
     assert four.protocol["version"] == 4 and three.protocol["version"] == 3
     s3, s4 = three.convergence.stages, four.convergence.stages
     k = next(i for i, st in enumerate(s4) if st["note"].startswith("quenched"))
@@ -415,3 +415,56 @@ def test_a_quenched_window_that_fails_again():
     prep.engine.run = lambda steps, ctl: (modes.append(ctl.mode), run(steps, ctl))
     prep.advance()
     assert modes == [MODE_FIRE]
+
+
+def test_spatial_order_sorts_by_strip_then_x():
+    """The order of :func:`spatial_order`, pinned directly: a permutation, strips of the given
+    height from the bottom up, x ascending within a strip."""
+    from fricjam.dem.prepare import spatial_order
+
+    pos = np.random.default_rng(0).uniform(0.0, 10.0, size=(500, 2))
+    order = spatial_order(pos, 1.0)
+    assert sorted(order.tolist()) == list(range(500))
+    strip, x = np.floor(pos[order, 1]), pos[order, 0]
+    assert np.all(np.diff(strip) >= 0)
+    same = np.diff(strip) == 0
+    assert np.all(np.diff(x)[same] > 0) and same.sum() > 400
+    assert spatial_order(np.array([[0.5, 1.2], [0.2, 0.3], [0.1, 1.9], [0.9, 0.1]]), 1.0) \
+        .tolist() == [1, 3, 2, 0]
+
+
+def test_recipe_fricjam_5_numbers_a_large_start_in_spatial_order():
+    """fricjam-5 (the default) numbers the grains of a start of 10 000 or more in spatial order:
+    the same grains at the same places as fricjam-4's start, relabeled, so that the neighbours of
+    a pair list lie close together in memory.  Below 10 000 grains its start, and so its whole
+    trajectory, is fricjam-4's bit for bit.  A packing stores the version 5 and the threshold."""
+    from fricjam.dem.prepare import random_start
+
+    law = fricjam.ContactLaw(mu=0.5)
+    five, four = Protocol(), Protocol(recipe="fricjam-4")
+    assert five.recipe == "fricjam-5" and five.order_min_n == 10_000 and four.order_min_n == 0
+    n = 10_000
+    a, b = random_start(n, law, five, 4), random_start(n, law, four, 4)
+    rows = lambda e: np.column_stack([e.pos, e.r0])  # noqa: E731
+    ra, rb = rows(a), rows(b)
+    assert not np.array_equal(ra, rb)  # relabeled ...
+    key = lambda r: r[np.lexsort(r.T[::-1])]  # noqa: E731
+    assert np.array_equal(key(ra), key(rb))  # ... the same grains, bit for bit
+    assert np.all(np.diff(np.floor(a.pos[:, 1])) >= 0)  # strips one mean diameter high
+    # the point of it: a listed pair's grains are a strip or two apart in the numbering, where in
+    # the order of random sequential addition they are anywhere (median |i - j| ~ n / 3)
+    per_strip = n / a.cell[1, 1]
+    gap = lambda e: np.median(np.abs(e.pi[:e.n_pairs] - e.pj[:e.n_pairs]))  # noqa: E731
+    assert gap(a) < 2 * per_strip < 0.05 * n < gap(b)
+
+    small = Protocol(order_min_n=n + 1)
+    assert np.array_equal(rows(random_start(n, law, small, 4)), rb)
+    pk5 = fricjam.prepare(64, 0.5, 1e-3, seed=3)
+    pk4 = fricjam.prepare(64, 0.5, 1e-3, seed=3, protocol=four)
+    for name in fricjam.Packing.ARRAYS:
+        assert getattr(pk5, name).tobytes() == getattr(pk4, name).tobytes(), name
+    assert pk5.protocol["version"] == 5 and pk5.protocol["protocol"]["order_min_n"] == 10_000
+    # the ordered start prepares like any other (here ordered at N = 64)
+    pk = fricjam.prepare(64, 0.5, 1e-3, seed=3, protocol=Protocol(order_min_n=64))
+    assert pk.converged and pk.n == 64
+    check_criteria(pk)

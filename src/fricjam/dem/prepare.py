@@ -141,7 +141,9 @@ def prepare(n, mu=None, pressure=None, seed=0, *, law=None, protocol=None, toler
 
 
 def random_start(n, law, protocol, seed, threads=None):
-    """The random dilute start: diameters, random sequential addition at phi0."""
+    """The random dilute start: diameters, random sequential addition at phi0, and from
+    ``protocol.order_min_n`` grains on (unless it is 0) the grains numbered in
+    :func:`spatial_order`."""
     rng = np.random.default_rng(seed)
     d = diameters(n, rng, protocol.distribution, protocol.dmin, protocol.dmax, protocol.size_ratio)
     r0 = 0.5 * d
@@ -151,8 +153,36 @@ def random_start(n, law, protocol, seed, threads=None):
     if placed < n:
         raise RuntimeError(f"random sequential addition placed only {placed} of {n} grains at "
                            f"phi0={protocol.phi0}; lower phi0")
+    if 0 < protocol.order_min_n <= n:
+        order = spatial_order(pos, 1.0)  # strips one mean diameter high (<D> = 1 here)
+        pos, r0 = pos[order], r0[order]
     return Engine(pos, r0, _box.square(side), law, shape=protocol.shape, skin=protocol.skin,
                   threads=threads)
+
+
+def spatial_order(positions, strip):
+    """An order of the grains in which neighbours in space are close: by horizontal strip of
+    height ``strip``, then by x within a strip.
+
+    The stepper's loops run over grains and over the pair list (sorted by the first grain), and
+    each pair reads both grains' arrays: in this order a grain's neighbours lie within about two
+    strips' worth of grains of it in memory, rather than anywhere, so the arrays of a large
+    packing are read from cache instead of memory.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (N, 2)
+        Positions in the square cell [length].
+    strip : float
+        Height of a strip [length] (one mean diameter: two or three strips hold a grain's
+        neighbours).
+
+    Returns
+    -------
+    ndarray of int, shape (N,)
+        Grain indices in the new order (a permutation).
+    """
+    return np.lexsort((positions[:, 0], np.floor(positions[:, 1] / strip)))
 
 
 @njit

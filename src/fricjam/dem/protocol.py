@@ -5,7 +5,8 @@ damping to the target pressure, with fricjam's stricter stopping rules.  Its sta
 recorded with its steps and wall time in ``Packing.convergence.stages``:
 
 1. **Start.** Diameters from the size distribution (mean exactly 1), random sequential addition
-   at packing fraction ``phi0`` in a periodic square box, grains at rest.
+   at packing fraction ``phi0`` in a periodic square box, grains at rest; from ``order_min_n``
+   grains on (fricjam-5: 10 000) the grains are numbered in spatial order, for the cache.
 2. **inflate.** Damped dynamics (drag ``gamma`` on v and omega) while all radii grow as
    ``s(t) R0`` with pressure feedback (:mod:`fricjam.dem.integrate`: the linear feedback
    ``d ln s / dt = rate_slow (1 - p / p_target)`` near the target, faster while the pressure is
@@ -70,8 +71,12 @@ gave up when the packing unjammed repeatedly; it did not reach p <~ 1e-6.  Versi
 (``fricjam-2``) is this module with ``inflate_tol_liquid = inflate_tol = 0.02``; version 3
 (``fricjam-3``) ends the inflation of targets below ``p_liquid`` at 50 % of the target, and is
 the same trajectory as version 2, bit for bit, at and above ``p_liquid``.  Version 4
-(``fricjam-4``, the default) adds the quenched confirmation window of stage 5, and is the same
-trajectory as version 3, bit for bit, until a window fails on the kinetic criterion alone.
+(``fricjam-4``) adds the quenched confirmation window of stage 5, and is the same trajectory as
+version 3, bit for bit, until a window fails on the kinetic criterion alone.  Version 5
+(``fricjam-5``, the default) numbers the grains of a start of 10 000 or more in spatial order
+(``Protocol.order_min_n``): the same start relabeled, so the same physics with the sums over a
+grain's contacts in another order, a trajectory that differs from version 4's from the rounding
+on; below 10 000 grains it is version 4's, bit for bit.
 ``benchmarks/compare_protocols.py`` compares each with the one before (z, phi and the mobilized
 fraction; benchmarks/README.md).
 """

@@ -14,18 +14,22 @@ from ..core.grains import DISTRIBUTIONS, check_shape
 RELAX_METHODS = ("fire", "damped")
 #: the selectable recipes (:mod:`fricjam.dem.protocol`; fricjam 0.1's: :mod:`fricjam.dem.protocol1`)
 #: and their versions, stored with every packing and part of every study task's identity
-RECIPE_VERSIONS = {"fricjam-4": 4, "fricjam-3": 3, "fricjam-2": 2, "fricjam-1": 1}
+RECIPE_VERSIONS = {"fricjam-5": 5, "fricjam-4": 4, "fricjam-3": 3, "fricjam-2": 2, "fricjam-1": 1}
 RECIPES = tuple(RECIPE_VERSIONS)
 #: version of the default preparation recipe
 PROTOCOL_VERSION = RECIPE_VERSIONS[RECIPES[0]]
 #: defaults of the Protocol fields that depend on the recipe
 RECIPE_DEFAULTS = {
+    "fricjam-5": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600, "inflate_tol_liquid": 0.5,
+                  "quench_window": True, "order_min_n": 10_000},
     "fricjam-4": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600, "inflate_tol_liquid": 0.5,
-                  "quench_window": True},
+                  "quench_window": True, "order_min_n": 0},
     "fricjam-3": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600, "inflate_tol_liquid": 0.5,
-                  "quench_window": False},
-    "fricjam-2": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600, "quench_window": False},
-    "fricjam-1": {"c_dt": 0.15, "c_fire": 0.5, "max_corrections": 40, "quench_window": False}}
+                  "quench_window": False, "order_min_n": 0},
+    "fricjam-2": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600, "quench_window": False,
+                  "order_min_n": 0},
+    "fricjam-1": {"c_dt": 0.15, "c_fire": 0.5, "max_corrections": 40, "quench_window": False,
+                  "order_min_n": 0}}
 
 
 @dataclass(frozen=True)
@@ -117,6 +121,16 @@ class Protocol:
         a nearly isostatic packing is removed only where F.v turns negative or at a restart, so
         under FIRE such a packing can fail dozens of windows in a row at force residuals inside the
         tolerance.
+    order_min_n : int or None
+        From this many grains on, the grains of the random start are numbered in spatial order
+        (:func:`fricjam.dem.prepare.spatial_order`); 0: never, they keep the order in which random
+        sequential addition placed them (uniformly random in space).  10 000 in fricjam-5, 0 in
+        the older recipes.  The numbering is no physics (the same start, relabeled), but it is
+        numerics: a grain's contacts are summed in another order, so the trajectory is another
+        one at the level of rounding.  It is speed: in spatial order a grain's neighbours lie
+        close to it in memory, which at N = 1e5 ran the stepper 2.7x faster on this project's
+        machine (benchmarks/README.md, section "Protocol 5"); below ~2e4 grains everything fits
+        in a core's cache and the order gains nothing.
     relax : {"fire", "damped"}
         Relaxation at fixed radii: FIRE 2.0 (Guenole et al. 2020) or the damped dynamics.
     c_dt : float
@@ -134,15 +148,16 @@ class Protocol:
         Largest number of affine pressure corrections.
     max_recoveries : int
         Largest number of re-inflations of a packing that unjammed (recipes 2 to 4).
-    recipe : {"fricjam-4", "fricjam-3", "fricjam-2", "fricjam-1"}
-        The preparation recipe (:mod:`fricjam.dem.protocol`): fricjam-4 (default) is fricjam-3
-        with ``quench_window`` (the same trajectory up to a confirmation window failed on the
-        kinetic criterion alone); fricjam-3 and fricjam-2 differ only in ``inflate_tol_liquid``
-        (and so only below ``p_liquid``); fricjam-1 is fricjam 0.1's
+    recipe : {"fricjam-5", "fricjam-4", "fricjam-3", "fricjam-2", "fricjam-1"}
+        The preparation recipe (:mod:`fricjam.dem.protocol`): fricjam-5 (default) is fricjam-4
+        with ``order_min_n`` (the same trajectory, bit for bit, below 10 000 grains); fricjam-4
+        is fricjam-3 with ``quench_window`` (the same trajectory up to a confirmation window
+        failed on the kinetic criterion alone); fricjam-3 and fricjam-2 differ only in
+        ``inflate_tol_liquid`` (and so only below ``p_liquid``); fricjam-1 is fricjam 0.1's
         (:mod:`fricjam.dem.protocol1`, which ignores ``p_slow``, ``grow_max``, ``p_liquid``,
         ``phi_liquid``, ``max_recoveries`` and ``quench_window``).
-        ``c_dt``, ``c_fire``, ``max_corrections``, ``inflate_tol_liquid`` and ``quench_window``
-        default to the recipe's values (:data:`RECIPE_DEFAULTS`).
+        ``c_dt``, ``c_fire``, ``max_corrections``, ``inflate_tol_liquid``, ``quench_window`` and
+        ``order_min_n`` default to the recipe's values (:data:`RECIPE_DEFAULTS`).
     """
 
     phi0: float = 0.4
@@ -165,6 +180,7 @@ class Protocol:
     inflate_tol: float = 0.02
     inflate_tol_liquid: float | None = None
     quench_window: bool | None = None
+    order_min_n: int | None = None
     relax: str = "fire"
     c_dt: float | None = None
     c_fire: float | None = None
@@ -173,7 +189,7 @@ class Protocol:
     max_steps: int = 3_000_000
     max_corrections: int | None = None
     max_recoveries: int = 300
-    recipe: str = "fricjam-4"
+    recipe: str = "fricjam-5"
 
     def __post_init__(self):
         if self.recipe not in RECIPES:
@@ -202,10 +218,10 @@ class Protocol:
                 continue
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"protocol parameter {name} must be a positive number, got {v!r}")
-        if isinstance(self.max_recoveries, bool) or not isinstance(self.max_recoveries, int) \
-                or self.max_recoveries < 0:
-            raise ValueError(f"protocol parameter max_recoveries must be an integer >= 0, got "
-                             f"{self.max_recoveries!r}")
+        for name in ("max_recoveries", "order_min_n"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"protocol parameter {name} must be an integer >= 0, got {v!r}")
         if self.c_dt >= 2 or self.c_fire >= 2:
             raise ValueError(f"c_dt and c_fire must be below 2 (velocity Verlet stability: omega_max "
                              f"dt < 2), got c_dt={self.c_dt!r}, c_fire={self.c_fire!r}")
