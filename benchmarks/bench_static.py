@@ -11,7 +11,9 @@ steps, 20000 steps of relaxation, then timed runs at dt = 0.1 with drag 0.05, on
 
 With several thread counts (``--threads 1 2``) every round times each of them in turn on the same
 prepared state, so that a VM whose second vCPU comes and goes is seen by both alike;
-``--state FILE`` keeps the prepared state (an engine snapshot) for the next call.
+``--state FILE`` keeps the prepared state (an engine snapshot) for the next call.  The start is
+the default recipe's: from fricjam-5 on, from 10 000 grains, numbered in spatial order (the rates
+of earlier tables at N >= 1e4 are of the random numbering of random sequential addition).
 """
 
 import argparse
@@ -31,6 +33,11 @@ from fricjam.dem.engine import Engine  # noqa: E402
 from fricjam.dem.integrate import MODE_MD, Control  # noqa: E402
 from fricjam.dem.prepare import random_start
 from fricjam.dem.settings import Protocol
+
+
+#: the default recipe's numbering of the start: from fricjam-5 on, a start of 10 000 grains or
+#: more is numbered in spatial order (its tables before 2026-12-21 are of the random numbering)
+ORDER_MIN_N = Protocol().order_min_n
 
 
 def control(engine, dt, gamma, inflate_rate=0.0):
@@ -63,7 +70,7 @@ def prepared(a):
     if a.state and os.path.exists(a.state):
         with open(a.state, "rb") as f:
             saved = pickle.load(f)
-        if (saved["n"], saved["seed"]) == (a.n, a.seed):
+        if (saved["n"], saved["seed"], saved.get("order_min_n", 0)) == (a.n, a.seed, ORDER_MIN_N):
             return saved["snapshot"], saved["prep_wall"]
     t0 = time.perf_counter()
     e = prepare_static(a.n, a.seed, threads=max(a.threads))
@@ -71,7 +78,8 @@ def prepared(a):
     snap = e.snapshot()
     if a.state:
         with open(a.state + ".tmp", "wb") as f:
-            pickle.dump({"n": a.n, "seed": a.seed, "snapshot": snap, "prep_wall": prep}, f)
+            pickle.dump({"n": a.n, "seed": a.seed, "order_min_n": ORDER_MIN_N, "snapshot": snap,
+                         "prep_wall": prep}, f)
         os.replace(a.state + ".tmp", a.state)
     return snap, prep
 

@@ -6,9 +6,11 @@ The grid is the one the performance issue names: N = 512; mu = 0.1, 1, inf; p = 
 1e-3; seeds 0 ... S-1 (12 or more stored per state in ``data/protocol1_n512.jsonl``, made by
 fricjam 0.1, and ``data/protocol2_n512.jsonl`` and ``data/protocol3_n512.jsonl``, made by the
 fricjam-2 and fricjam-3 recipes on this project's VM before 2026-12-21, on another CPU type than
-``data/protocol3_n512_zen5.jsonl`` and ``data/protocol4_n512.jsonl``).  Trajectories are the same
-bits only on one CPU type, so a recipe that changes few of them is best compared with the old
-recipe rerun on the same machine (``--recipe``, then ``--reference-file``).  Per state and
+``data/protocol3_n512_zen5.jsonl``, ``data/protocol4_n512.jsonl`` and
+``data/protocol5_order_n512.jsonl``, the last with fricjam-5's numbering forced on).  Each row
+records its recipe and the ``--set`` fields; a file is resumed only with the same ones.
+Trajectories are the same bits only on one CPU type, so a recipe that changes few of them is best
+compared with the old recipe rerun on the same machine (``--recipe``, then ``--reference-file``).  Per state and
 quantity, the difference of the means is compared with its standard error
 sqrt(s_a^2 / n_a + s_b^2 / n_b): a difference within 2 standard errors is consistent with no
 change (about one comparison in twenty misses by chance; rerun it with more seeds before
@@ -18,9 +20,9 @@ leaves the others bit for bit.  ``--set`` runs the grid with Protocol fields cha
 differs from fricjam-4 only from 10 000 grains on (the start's numbering, ``order_min_n``), so
 ``--set order_min_n=1`` applies that change at N = 512, to compare with ``--reference 4``.
 
-    python benchmarks/compare_protocols.py --seeds 12 --out protocol4.jsonl          # run, compare
+    python benchmarks/compare_protocols.py --seeds 12 --out p4.jsonl --recipe fricjam-4 --reference 3
     python benchmarks/compare_protocols.py --seeds 12 --out protocol3.jsonl --recipe fricjam-3
-    python benchmarks/compare_protocols.py --new protocol4.jsonl --reference-file protocol3.jsonl
+    python benchmarks/compare_protocols.py --new p4.jsonl --reference-file protocol3.jsonl
     python benchmarks/compare_protocols.py --new protocol3_n512.jsonl --reference 2   # compare only
     python benchmarks/compare_protocols.py --out part.jsonl --first 6 --seeds 12      # seeds 6-11
     python benchmarks/compare_protocols.py --out o.jsonl --set order_min_n=1 --reference 4
@@ -50,8 +52,15 @@ def run(out, seeds, n=512, first=0, recipe=None, grid=GRID, fields=None):
     in ``out``."""
     import fricjam
 
-    protocol = fricjam.Protocol(**({} if recipe is None else {"recipe": recipe}), **(fields or {}))
-    done = {(r["mu"], r["p"], r["seed"]) for r in read(out)} if Path(out).exists() else set()
+    fields = fields or {}
+    protocol = fricjam.Protocol(**({} if recipe is None else {"recipe": recipe}), **fields)
+    rows = read(out) if Path(out).exists() else []
+    other = [r for r in rows if r.get("set", {}) != fields or r.get("recipe", protocol.recipe)
+             != protocol.recipe]
+    if other:
+        sys.exit(f"{out} holds packings of another protocol (recipe {other[0].get('recipe')}, "
+                 f"--set {other[0].get('set', {})}); run into another file")
+    done = {(r["mu"], r["p"], r["seed"]) for r in rows}
     for seed in range(first, seeds):
         for p, mu in grid:
             if (label(mu), p, seed) in done:
@@ -64,11 +73,23 @@ def run(out, seeds, n=512, first=0, recipe=None, grid=GRID, fields=None):
                    "converged": pk.converged, "reason": c.reason, "steps": c.steps,
                    "corrections": c.corrections, "recoveries": c.recoveries,
                    "wall": time.perf_counter() - t, "version": fricjam.__version__,
-                   "protocol_version": pk.protocol.get("version")}
+                   "protocol_version": pk.protocol.get("version"), "recipe": protocol.recipe,
+                   "set": fields}
             with open(out, "a") as f:
                 f.write(json.dumps(row) + "\n")
             print(f"mu={row['mu']} p={p:g} seed={seed} z={row['z']:.4f} phi={row['phi']:.5f} "
                   f"steps={c.steps} wall={row['wall']:.1f}s {c.reason}", file=sys.stderr, flush=True)
+
+
+def protocol_field(ap, text):
+    """``(name, value)`` of a ``--set NAME=VALUE``: the value read as JSON, else as a string."""
+    name, eq, value = text.partition("=")
+    if not eq or not name or name == "recipe":
+        ap.error(f"--set takes Protocol fields as NAME=VALUE (the recipe by --recipe), got {text!r}")
+    try:
+        return name, json.loads(value)
+    except json.JSONDecodeError:
+        return name, value
 
 
 def read(path):
@@ -128,9 +149,8 @@ def main():
     a = ap.parse_args()
     if a.new is None:
         grid = [(p, mu) for p, mu in GRID if (a.mu is None or mu in a.mu) and (a.p is None or p in a.p)]
-        fields = dict(kv.split("=", 1) for kv in a.set)
         run(a.out, a.seeds, first=a.first, recipe=a.recipe, grid=grid,
-            fields={k: json.loads(v) for k, v in fields.items()})
+            fields=dict(protocol_field(ap, kv) for kv in a.set))
         a.new = a.out
     reference = read(a.reference_file or REFERENCES[a.reference])
     table = compare(reference, read(a.new), a.seeds)

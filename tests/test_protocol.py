@@ -314,11 +314,11 @@ def test_recipe_fricjam_3_stops_inflating_a_low_target_at_half_of_it():
 
 
 def test_a_window_failed_on_the_kinetic_criterion_alone_is_followed_by_a_quenched_one():
-    """fricjam-4 (and so the default below 10 000 grains) is fricjam-3's trajectory until a confirmation window fails on
-    the kinetic criterion alone.  Then, instead of relaxing again under FIRE, it stops every grain
-    and runs the next window under the damped dynamics, and that window converges.  The case: N =
-    64, mu = inf, p = 1e-6, seed 9, whose first window ends balanced and at the target pressure
-    with FIRE's kinetic energy above the tolerance."""
+    """fricjam-4 (and so the default below 10 000 grains) is fricjam-3's trajectory until a
+    confirmation window fails on the kinetic criterion alone.  Then, instead of relaxing again
+    under FIRE, it stops every grain and runs the next window under the damped dynamics, and that
+    window converges.  The case: N = 64, mu = inf, p = 1e-6, seed 9, whose first window ends
+    balanced and at the target pressure with FIRE's kinetic energy above the tolerance."""
     from fricjam.dem.integrate import MODE_MD
     from fricjam.dem.prepare import random_start
     from fricjam.dem.protocol import Preparation
@@ -433,38 +433,61 @@ def test_spatial_order_sorts_by_strip_then_x():
         .tolist() == [1, 3, 2, 0]
 
 
+def _rows(engine):
+    """Each grain's position and reference radius, a row per grain."""
+    return np.column_stack([engine.pos, engine.r0])
+
+
+def _pair_gap(engine):
+    """The median distance in numbers between the two grains of a listed pair."""
+    return np.median(np.abs(engine.pi[:engine.n_pairs] - engine.pj[:engine.n_pairs]))
+
+
 def test_recipe_fricjam_5_numbers_a_large_start_in_spatial_order():
     """fricjam-5 (the default) numbers the grains of a start of 10 000 or more in spatial order:
-    the same grains at the same places as fricjam-4's start, relabeled, so that the neighbours of
-    a pair list lie close together in memory.  Below 10 000 grains its start, and so its whole
-    trajectory, is fricjam-4's bit for bit.  A packing stores the version 5 and the threshold."""
-    from fricjam.dem.prepare import random_start
+    the same grains at the same places as fricjam-4's start, relabeled, so that the two grains of
+    a listed pair lie close together in memory, with the same forces and the same motion (up to
+    rounding).  Below 10 000 grains its start is fricjam-4's bit for bit, and so (the start being
+    all that differs) its packing.  A packing stores the version 5 and the threshold."""
+    from fricjam.dem.integrate import MODE_MD
+    from fricjam.dem.prepare import random_start, spatial_order
+    from fricjam.dem.protocol import _control
 
     law = fricjam.ContactLaw(mu=0.5)
     five, four = Protocol(), Protocol(recipe="fricjam-4")
     assert five.recipe == "fricjam-5" and five.order_min_n == 10_000 and four.order_min_n == 0
     n = 10_000
-    a, b = random_start(n, law, five, 4), random_start(n, law, four, 4)
-    rows = lambda e: np.column_stack([e.pos, e.r0])  # noqa: E731
-    ra, rb = rows(a), rows(b)
-    assert not np.array_equal(ra, rb)  # relabeled ...
-    key = lambda r: r[np.lexsort(r.T[::-1])]  # noqa: E731
-    assert np.array_equal(key(ra), key(rb))  # ... the same grains, bit for bit
-    assert np.all(np.diff(np.floor(a.pos[:, 1])) >= 0)  # strips one mean diameter high
+    a, b = random_start(n, law, five, 4, threads=1), random_start(n, law, four, 4, threads=1)
+    order = spatial_order(b.pos, 1.0)  # strips one mean diameter high
+    start = _rows(b)
+    assert np.array_equal(_rows(a), start[order])  # the same grains, bit for bit, relabeled
     # the point of it: a listed pair's grains are a strip or two apart in the numbering, where in
     # the order of random sequential addition they are anywhere (median |i - j| ~ n / 3)
     per_strip = n / a.cell[1, 1]
-    gap = lambda e: np.median(np.abs(e.pi[:e.n_pairs] - e.pj[:e.n_pairs]))  # noqa: E731
-    assert gap(a) < 2 * per_strip < 0.05 * n < gap(b)
+    assert _pair_gap(a) < 2 * per_strip < 0.05 * n < _pair_gap(b)
+    # the same forces and motion: compressed to overlaps and run 200 steps of damped dynamics
+    for e in (a, b):
+        e.set_scale(1.5)
+    ctl = _control(a, five, 1e-3, law, MODE_MD, False)  # the damped dynamics of the recipe
+    for e in (a, b):
+        e.evaluate()
+    scale = np.abs(b.force).max()
+    assert scale > 0 and np.abs(a.force - b.force[order]).max() < 1e-12 * scale
+    for e in (a, b):
+        e.run(200, ctl)
+    assert a.steps == b.steps == 200 and abs(a.pressure / b.pressure - 1) < 1e-9
+    assert np.abs(a.pos - b.pos[order]).max() < 1e-9  # [<D>]: rounding, not another motion
 
     small = Protocol(order_min_n=n + 1)
-    assert np.array_equal(rows(random_start(n, law, small, 4)), rb)
+    assert np.array_equal(_rows(random_start(n, law, small, 4, threads=1)), start)
     pk5 = fricjam.prepare(64, 0.5, 1e-3, seed=3)
     pk4 = fricjam.prepare(64, 0.5, 1e-3, seed=3, protocol=four)
     for name in fricjam.Packing.ARRAYS:
         assert getattr(pk5, name).tobytes() == getattr(pk4, name).tobytes(), name
     assert pk5.protocol["version"] == 5 and pk5.protocol["protocol"]["order_min_n"] == 10_000
-    # the ordered start prepares like any other (here ordered at N = 64)
+    # a start ordered at N = 64 (order_min_n = N, the edge of the range) prepares like any
+    # other, to another packing of the same grains
     pk = fricjam.prepare(64, 0.5, 1e-3, seed=3, protocol=Protocol(order_min_n=64))
-    assert pk.converged and pk.n == 64
+    assert pk.converged and pk.n == 64 and not np.array_equal(pk.radii, pk4.radii)
+    assert np.allclose(np.sort(pk.radii), np.sort(pk4.radii), rtol=1e-14, atol=0)
     check_criteria(pk)

@@ -18,18 +18,16 @@ RECIPE_VERSIONS = {"fricjam-5": 5, "fricjam-4": 4, "fricjam-3": 3, "fricjam-2": 
 RECIPES = tuple(RECIPE_VERSIONS)
 #: version of the default preparation recipe
 PROTOCOL_VERSION = RECIPE_VERSIONS[RECIPES[0]]
-#: defaults of the Protocol fields that depend on the recipe
+_FRICJAM_3 = {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600, "inflate_tol_liquid": 0.5,
+              "quench_window": False}
 RECIPE_DEFAULTS = {
-    "fricjam-5": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600, "inflate_tol_liquid": 0.5,
-                  "quench_window": True, "order_min_n": 10_000},
-    "fricjam-4": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600, "inflate_tol_liquid": 0.5,
-                  "quench_window": True, "order_min_n": 0},
-    "fricjam-3": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600, "inflate_tol_liquid": 0.5,
-                  "quench_window": False, "order_min_n": 0},
-    "fricjam-2": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600, "quench_window": False,
-                  "order_min_n": 0},
-    "fricjam-1": {"c_dt": 0.15, "c_fire": 0.5, "max_corrections": 40, "quench_window": False,
-                  "order_min_n": 0}}
+    "fricjam-5": {**_FRICJAM_3, "quench_window": True, "order_min_n": 10_000},
+    "fricjam-4": {**_FRICJAM_3, "quench_window": True},
+    "fricjam-3": _FRICJAM_3,
+    "fricjam-2": {"c_dt": 0.7, "c_fire": 1.0, "max_corrections": 600, "quench_window": False},
+    "fricjam-1": {"c_dt": 0.15, "c_fire": 0.5, "max_corrections": 40, "quench_window": False}}
+"""Defaults of the Protocol fields that depend on the recipe (``order_min_n`` is 0 but in
+fricjam-5, ``inflate_tol_liquid`` is ``inflate_tol`` but from fricjam-3 on)."""
 
 
 @dataclass(frozen=True)
@@ -114,23 +112,24 @@ class Protocol:
     quench_window : bool or None
         After a confirmation window that failed on the kinetic criterion alone (balanced, at the
         target pressure, the network unchanged), stop every grain and run the next window under the
-        damped dynamics (True in fricjam-4), rather than relax again and open a new window under
-        the ``relax`` method (the older recipes).  A quenched window that fails on the kinetic
+        damped dynamics (True from fricjam-4 on), rather than relax again and open a new window
+        under the ``relax`` method (the older recipes). A quenched window that fails on the kinetic
         criterion again is followed by another (the damped dynamics goes on relaxing the forces);
-        one that fails otherwise goes back to the relaxation.  FIRE's velocity along a soft mode of
-        a nearly isostatic packing is removed only where F.v turns negative or at a restart, so
-        under FIRE such a packing can fail dozens of windows in a row at force residuals inside the
+        one that fails otherwise goes back to the relaxation. FIRE's velocity along a soft mode of a
+        nearly isostatic packing is removed only where F.v turns negative or at a restart, so under
+        FIRE such a packing can fail dozens of windows in a row at force residuals inside the
         tolerance.
     order_min_n : int or None
         From this many grains on, the grains of the random start are numbered in spatial order
         (:func:`fricjam.dem.prepare.spatial_order`); 0: never, they keep the order in which random
         sequential addition placed them (uniformly random in space).  10 000 in fricjam-5, 0 in
-        the older recipes.  The numbering is no physics (the same start, relabeled), but it is
-        numerics: a grain's contacts are summed in another order, so the trajectory is another
-        one at the level of rounding.  It is speed: in spatial order a grain's neighbours lie
-        close to it in memory, which at N = 1e5 ran the stepper 2.7x faster on this project's
-        machine (benchmarks/README.md, section "Protocol 5"); below ~2e4 grains everything fits
-        in a core's cache and the order gains nothing.
+        the older recipes (fricjam-1 honours it too if it is set).  The numbering is no physics
+        (the same start, relabeled), but it is numerics: a grain's contacts are summed in
+        another order, so the trajectory is another one at the level of rounding.  It is speed:
+        in spatial order a grain's neighbours lie close to it in memory, which on this project's
+        machine ran the stepper 2.0-3.0x faster at N = 9e4 (one thread) and the N = 1e5 packing
+        2.1x faster; at N = 1e4 the order gained nothing there (benchmarks/README.md, section
+        "Protocol 5").
     relax : {"fire", "damped"}
         Relaxation at fixed radii: FIRE 2.0 (Guenole et al. 2020) or the damped dynamics.
     c_dt : float
@@ -147,7 +146,7 @@ class Protocol:
     max_corrections : int
         Largest number of affine pressure corrections.
     max_recoveries : int
-        Largest number of re-inflations of a packing that unjammed (recipes 2 to 4).
+        Largest number of re-inflations of a packing that unjammed (recipes 2 to 5).
     recipe : {"fricjam-5", "fricjam-4", "fricjam-3", "fricjam-2", "fricjam-1"}
         The preparation recipe (:mod:`fricjam.dem.protocol`): fricjam-5 (default) is fricjam-4
         with ``order_min_n`` (the same trajectory, bit for bit, below 10 000 grains); fricjam-4
@@ -194,7 +193,8 @@ class Protocol:
     def __post_init__(self):
         if self.recipe not in RECIPES:
             raise ValueError(f"recipe must be one of {RECIPES}, got {self.recipe!r}")
-        defaults = {"inflate_tol_liquid": self.inflate_tol, **RECIPE_DEFAULTS[self.recipe]}
+        defaults = {"inflate_tol_liquid": self.inflate_tol, "order_min_n": 0,
+                    **RECIPE_DEFAULTS[self.recipe]}
         for name, value in defaults.items():
             if getattr(self, name) is None:
                 object.__setattr__(self, name, value)
