@@ -24,9 +24,9 @@ from _threads import threads_from_argv  # benchmarks/_threads.py
 os.environ.setdefault("NUMBA_NUM_THREADS", threads_from_argv())
 
 import numpy as np  # noqa: E402
+from bench_static import control  # noqa: E402
 
 import fricjam  # noqa: E402
-from bench_static import control  # noqa: E402
 from fricjam.dem.engine import Engine  # noqa: E402
 from fricjam.dem.prepare import spatial_order  # noqa: E402
 

@@ -34,7 +34,6 @@ from fricjam.dem.integrate import MODE_MD, Control  # noqa: E402
 from fricjam.dem.prepare import random_start
 from fricjam.dem.settings import Protocol
 
-
 #: the default recipe's numbering of the start: from fricjam-5 on, a start of 10 000 grains or
 #: more is numbered in spatial order (its tables before 2026-12-21 are of the random numbering)
 ORDER_MIN_N = Protocol().order_min_n
