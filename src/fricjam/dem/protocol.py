@@ -36,16 +36,16 @@ recorded with its steps and wall time in ``Packing.convergence.stages``:
    recovered from as in stage 3, and the record says so.
 5. **confirm.** One window of relaxation steps at the end: the packing is converged when every
    criterion of :class:`~fricjam.dem.settings.Tolerances` holds at its end and the force-bearing
-   network did not change over it; otherwise back to stage 3. A window that failed on the kinetic
+   network did not change over it; otherwise back to stage 3.  A window that failed on the kinetic
    criterion alone (forces and torques balanced, pressure at the target, network unchanged) is
    followed, with ``quench_window`` (from fricjam-4 on), by a **quenched** one: every grain is
    stopped and the window runs under the damped dynamics (again after a quenched window that fails
-   on the kinetic criterion; back to stage 3 after one that fails otherwise). FIRE is not a dynamics
-   whose kinetic energy measures the distance to equilibrium: along a soft mode of a nearly
+   on the kinetic criterion; back to stage 3 after one that fails otherwise).  FIRE is not a
+   dynamics whose kinetic energy measures the distance to equilibrium: along a soft mode of a nearly
    isostatic packing it accelerates on tiny forces, and its velocity is removed only where F.v turns
    negative or at a restart; fricjam-3 has been seen to fail 67 windows in a row (100 000 of a
    packing's 299 000 steps, N = 1000, mu = 0, p = 1e-6) at force residuals inside the tolerance,
-   down to 1/25 of it. Under the damped dynamics from rest the kinetic energy follows the residual
+   down to 1/25 of it.  Under the damped dynamics from rest the kinetic energy follows the residual
    forces (terminal velocity F / (m gamma)).
 6. **Store.** Lengths are rescaled to mean diameter 1 (p / (E_eff <D>) and f_t / f_n are
    invariant), the contact table is re-evaluated on the stored state and the diagnostics are

@@ -113,11 +113,11 @@ class Protocol:
         After a confirmation window that failed on the kinetic criterion alone (balanced, at the
         target pressure, the network unchanged), stop every grain and run the next window under the
         damped dynamics (True from fricjam-4 on), rather than relax again and open a new window
-        under the ``relax`` method (the older recipes). A quenched window that fails on the kinetic
+        under the ``relax`` method (the older recipes).  A quenched window that fails on the kinetic
         criterion again is followed by another (the damped dynamics goes on relaxing the forces);
-        one that fails otherwise goes back to the relaxation. FIRE's velocity along a soft mode of a
-        nearly isostatic packing is removed only where F.v turns negative or at a restart, so under
-        FIRE such a packing can fail dozens of windows in a row at force residuals inside the
+        one that fails otherwise goes back to the relaxation.  FIRE's velocity along a soft mode of
+        a nearly isostatic packing is removed only where F.v turns negative or at a restart, so
+        under FIRE such a packing can fail dozens of windows in a row at force residuals inside the
         tolerance.
     order_min_n : int or None
         From this many grains on, the grains of the random start are numbered in spatial order
