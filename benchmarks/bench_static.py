@@ -34,9 +34,9 @@ from fricjam.dem.integrate import MODE_MD, Control  # noqa: E402
 from fricjam.dem.prepare import random_start
 from fricjam.dem.settings import Protocol
 
-#: the default recipe's numbering of the start: from fricjam-5 on, a start of 10 000 grains or
-#: more is numbered in spatial order (its tables before 2026-12-21 are of the random numbering)
-ORDER_MIN_N = Protocol().order_min_n
+#: the protocol of the start: the default recipe's, whose numbering of a start of 10 000 grains
+#: or more is spatial from fricjam-5 on (the tables before 2026-12-21 are of the random numbering)
+STATIC_PROTOCOL = Protocol(skin=0.2)
 
 
 def control(engine, dt, gamma, inflate_rate=0.0):
@@ -48,7 +48,7 @@ def control(engine, dt, gamma, inflate_rate=0.0):
 
 def prepare_static(n, seed, phi=0.85, dt=0.1, gamma=0.05, threads=1):
     """The static phi = 0.85 state, in units of the final mean diameter."""
-    e = random_start(n, fricjam.ContactLaw(mu=0.5), Protocol(skin=0.2), seed, threads)
+    e = random_start(n, fricjam.ContactLaw(mu=0.5), STATIC_PROTOCOL, seed, threads)
     phi0 = e.packing_fraction()
     steps = 20000
     # d ln s / dt, with dt in units of the current <D> (the kernel divides by s)
@@ -64,12 +64,13 @@ def prepare_static(n, seed, phi=0.85, dt=0.1, gamma=0.05, threads=1):
 
 
 def prepared(a):
-    """The static state (an engine on one thread), from ``a.state`` if it holds one of this N and
-    seed, else prepared (and stored there); and the seconds its preparation took."""
+    """The static state (an engine on one thread), from ``a.state`` if it holds one of this N, seed
+    and numbering, else prepared (and stored there); and the seconds its preparation took."""
     if a.state and os.path.exists(a.state):
         with open(a.state, "rb") as f:
             saved = pickle.load(f)
-        if (saved["n"], saved["seed"], saved.get("order_min_n", 0)) == (a.n, a.seed, ORDER_MIN_N):
+        ident = (a.n, a.seed, STATIC_PROTOCOL.order_min_n)
+        if (saved["n"], saved["seed"], saved.get("order_min_n", 0)) == ident:
             return saved["snapshot"], saved["prep_wall"]
     t0 = time.perf_counter()
     e = prepare_static(a.n, a.seed, threads=max(a.threads))
@@ -77,8 +78,8 @@ def prepared(a):
     snap = e.snapshot()
     if a.state:
         with open(a.state + ".tmp", "wb") as f:
-            pickle.dump({"n": a.n, "seed": a.seed, "order_min_n": ORDER_MIN_N, "snapshot": snap,
-                         "prep_wall": prep}, f)
+            pickle.dump({"n": a.n, "seed": a.seed, "order_min_n": STATIC_PROTOCOL.order_min_n,
+                         "snapshot": snap, "prep_wall": prep}, f)
         os.replace(a.state + ".tmp", a.state)
     return snap, prep
 

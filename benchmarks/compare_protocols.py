@@ -10,8 +10,8 @@ fricjam-2 and fricjam-3 recipes on this project's VM before 2026-12-21, on anoth
 ``data/protocol5_order_n512.jsonl``, the last with fricjam-5's numbering forced on).  Each row
 records its recipe and the ``--set`` fields; a file is resumed only with the same ones.
 Trajectories are the same bits only on one CPU type, so a recipe that changes few of them is best
-compared with the old recipe rerun on the same machine (``--recipe``, then ``--reference-file``).  Per state and
-quantity, the difference of the means is compared with its standard error
+compared with the old recipe rerun on the same machine (``--recipe``, then ``--reference-file``).
+Per state and quantity, the difference of the means is compared with its standard error
 sqrt(s_a^2 / n_a + s_b^2 / n_b): a difference within 2 standard errors is consistent with no
 change (about one comparison in twenty misses by chance; rerun it with more seeds before
 concluding).  ``identical`` counts the seeds whose packing has the same steps, phi and z in both

@@ -12,6 +12,12 @@ from fricjam.dem.protocol import residuals
 from fricjam.dem.settings import Protocol, Tolerances
 
 
+def differing_arrays(a, b):
+    """The names of the arrays in which two packings are not the same bits."""
+    return [name for name in fricjam.Packing.ARRAYS
+            if getattr(a, name).tobytes() != getattr(b, name).tobytes()]
+
+
 def check_criteria(pk):
     """Re-measure every stopping criterion on the stored packing itself."""
     tol = Tolerances()
@@ -298,8 +304,7 @@ def test_recipe_fricjam_3_stops_inflating_a_low_target_at_half_of_it():
     assert two.inflate_tol_liquid == two.inflate_tol == 0.02 and three.inflate_tol_liquid == 0.5
     a = fricjam.prepare(64, 0.5, 1e-3, seed=3, protocol=three)
     b = fricjam.prepare(64, 0.5, 1e-3, seed=3, protocol=two)
-    for name in fricjam.Packing.ARRAYS:
-        assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
+    assert not differing_arrays(a, b)
     ratios = {}
     for recipe, tol, version in (("fricjam-3", 0.5, 3), ("fricjam-2", 0.02, 2)):
         pk = fricjam.prepare(128, 0.5, 1e-5, seed=3, protocol=Protocol(recipe=recipe))
@@ -467,10 +472,8 @@ def test_recipe_fricjam_5_numbers_a_large_start_in_spatial_order():
     assert _pair_gap(a) < 2 * per_strip < 0.05 * n < _pair_gap(b)
     # the same forces and motion: compressed to overlaps and run 200 steps of damped dynamics
     for e in (a, b):
-        e.set_scale(1.5)
+        e.set_scale(1.5)  # (evaluates the forces)
     ctl = _control(a, five, 1e-3, law, MODE_MD, False)  # the damped dynamics of the recipe
-    for e in (a, b):
-        e.evaluate()
     scale = np.abs(b.force).max()
     assert scale > 0 and np.abs(a.force - b.force[order]).max() < 1e-12 * scale
     for e in (a, b):
@@ -482,8 +485,7 @@ def test_recipe_fricjam_5_numbers_a_large_start_in_spatial_order():
     assert np.array_equal(_rows(random_start(n, law, small, 4, threads=1)), start)
     pk5 = fricjam.prepare(64, 0.5, 1e-3, seed=3)
     pk4 = fricjam.prepare(64, 0.5, 1e-3, seed=3, protocol=four)
-    for name in fricjam.Packing.ARRAYS:
-        assert getattr(pk5, name).tobytes() == getattr(pk4, name).tobytes(), name
+    assert not differing_arrays(pk5, pk4)
     assert pk5.protocol["version"] == 5 and pk5.protocol["protocol"]["order_min_n"] == 10_000
     # a start ordered at N = 64 (order_min_n = N, the edge of the range) prepares like any
     # other, to another packing of the same grains
