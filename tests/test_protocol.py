@@ -318,24 +318,79 @@ def test_recipe_fricjam_3_stops_inflating_a_low_target_at_half_of_it():
     assert abs(ratios["fricjam-3"] - 1) > 0.02  # it stopped early (or this test checks nothing)
 
 
-def test_a_window_failed_on_the_kinetic_criterion_alone_is_followed_by_a_quenched_one():
+#: the quench case: N = 64, mu = inf, p = 1e-6, seed 9 (its first window ends balanced and at the
+#: target pressure, with FIRE's kinetic energy above the tolerance, on the Zen 5 CPU; another CPU
+#: rounds the trajectory's last bits differently, so the tests construct the case, below)
+QUENCH_CASE = (64, math.inf, 1e-6, 9)
+
+
+@pytest.fixture
+def kinetic_fails_until_quenched(monkeypatch):
+    """Construct the quench case on any CPU: until a preparation's first quenched window, every
+    confirmation window is judged with a kinetic tolerance that no kinetic energy meets, so the
+    first window that ends balanced, at the target pressure and on the same network fails on the
+    kinetic criterion alone.  Quenched windows, and every window after one, are judged by the
+    true tolerances.  (The rule reads only the record, so a resumed preparation follows it too.)"""
+    from dataclasses import replace
+
+    from fricjam.dem.protocol import Preparation
+
+    original = Preparation._after_confirm
+
+    def after_confirm(self):
+        if self.record["quenched"] or any(st["note"].startswith("quenched")
+                                          for st in self.record["stages"]):
+            return original(self)
+        tol = self.tol
+        self.tol = replace(tol, kinetic=1e-300)
+        try:
+            return original(self)
+        finally:
+            self.tol = tol
+
+    monkeypatch.setattr(Preparation, "_after_confirm", after_confirm)
+
+
+def quenched_preparation(protocol=None):
+    """The preparation of :data:`QUENCH_CASE`, advanced until its first quenched window opens."""
+    from fricjam.dem.prepare import random_start
+    from fricjam.dem.protocol import Preparation
+
+    n, mu, p, seed = QUENCH_CASE
+    protocol = protocol or Protocol()
+    law = fricjam.ContactLaw(mu=mu)
+    prep = Preparation(random_start(n, law, protocol, seed), law, protocol, Tolerances(), p)
+    while not prep.record["quenched"]:
+        assert not prep.finished, prep.record["reason"]  # the case did not arise
+        prep.advance()
+    return prep
+
+
+def test_a_window_failed_on_the_kinetic_criterion_alone_is_followed_by_a_quenched_one(
+        kinetic_fails_until_quenched):
     """fricjam-4 (and so the default below 10 000 grains) is fricjam-3's trajectory until a
     confirmation window fails on the kinetic criterion alone.  Then, instead of relaxing again
     under FIRE, it stops every grain and runs the next window under the damped dynamics, and that
-    window converges.  The case: N = 64, mu = inf, p = 1e-6, seed 9, whose first window ends
-    balanced and at the target pressure with FIRE's kinetic energy above the tolerance."""
+    window converges, by the true tolerances.  (The failure is constructed: see
+    :func:`kinetic_fails_until_quenched`.)"""
     from fricjam.dem.integrate import MODE_MD
     from fricjam.dem.prepare import random_start
     from fricjam.dem.protocol import Preparation
 
-    n, mu, p, seed = 64, math.inf, 1e-6, 9
+    n, mu, p, seed = QUENCH_CASE
     assert Protocol(recipe="fricjam-4").quench_window and Protocol().quench_window
-    assert not Protocol(recipe="fricjam-3").quench_window
-    three = fricjam.prepare(n, mu, p, seed=seed, protocol=Protocol(recipe="fricjam-3"))
+    three = Protocol(recipe="fricjam-3")
+    assert not three.quench_window
     four = fricjam.prepare(n, mu, p, seed=seed, protocol=Protocol(recipe="fricjam-4"))
-    assert four.protocol["version"] == 4 and three.protocol["version"] == 3
-    s3, s4 = three.convergence.stages, four.convergence.stages
+    s4 = four.convergence.stages
     k = next(i for i, st in enumerate(s4) if st["note"].startswith("quenched"))
+    # fricjam-3 up to the same window (it would go on failing every window, with no quench)
+    law = fricjam.ContactLaw(mu=mu)
+    prep3 = Preparation(random_start(n, law, three, seed), law, three, Tolerances(), p)
+    while len(prep3.record["stages"]) <= k:
+        prep3.advance()
+    s3 = prep3.record["stages"]
+    assert four.protocol["version"] == 4
     drop_wall = lambda stages: [{**st, "wall": 0.0} for st in stages]  # noqa: E731
     assert drop_wall(s3[:k]) == drop_wall(s4[:k]) and s4[k - 1]["stage"] == "confirm"
     assert s3[k]["stage"] == "relax" and s3[k]["note"] == "the confirmation window failed"
@@ -345,10 +400,7 @@ def test_a_window_failed_on_the_kinetic_criterion_alone_is_followed_by_a_quenche
     assert sum(st["steps"] for st in s4) == four.convergence.steps
 
     # the quench itself: the grains are at rest when the window opens, and it runs damped
-    law = fricjam.ContactLaw(mu=mu)
-    prep = Preparation(random_start(n, law, Protocol(), seed), law, Protocol(), Tolerances(), p)
-    while not prep.record["quenched"]:
-        prep.advance()
+    prep = quenched_preparation()
     e = prep.engine
     assert prep.stage == "confirm" and not e.vel.any() and not e.omega.any()
     modes = []
@@ -357,17 +409,17 @@ def test_a_window_failed_on_the_kinetic_criterion_alone_is_followed_by_a_quenche
     prep.run()
     assert set(modes) == {MODE_MD}
     assert prep.record["reason"] == "converged" and e.steps == four.convergence.steps
-    assert three.convergence.steps > four.convergence.steps
 
 
-def test_a_preparation_interrupted_in_a_quenched_window_resumes_to_the_same_bits(tmp_path,
-                                                                                   monkeypatch):
+def test_a_preparation_interrupted_in_a_quenched_window_resumes_to_the_same_bits(
+        tmp_path, monkeypatch, kinetic_fails_until_quenched):
     """The quench is part of the checkpointed record: killed halfway through its quenched window
     (the case of the test above), the preparation resumes under the damped dynamics, not FIRE,
     and ends on the same bits."""
     import fricjam.dem.protocol as protocol
 
-    want = fricjam.prepare(64, math.inf, 1e-6, seed=9)
+    n, mu, p, seed = QUENCH_CASE
+    want = fricjam.prepare(n, mu, p, seed=seed)
     path = tmp_path / "q.checkpoint"
     original = protocol.Preparation.advance
 
@@ -378,26 +430,21 @@ def test_a_preparation_interrupted_in_a_quenched_window_resumes_to_the_same_bits
 
     monkeypatch.setattr(protocol.Preparation, "advance", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        fricjam.prepare(64, math.inf, 1e-6, seed=9, checkpoint=path, checkpoint_every=0)
+        fricjam.prepare(n, mu, p, seed=seed, checkpoint=path, checkpoint_every=0)
     monkeypatch.setattr(protocol.Preparation, "advance", original)
-    got = fricjam.prepare(64, math.inf, 1e-6, seed=9, checkpoint=path, checkpoint_every=0)
+    got = fricjam.prepare(n, mu, p, seed=seed, checkpoint=path, checkpoint_every=0)
     assert got == want
     assert any(st["note"].startswith("quenched") for st in got.convergence.stages)
 
 
-def test_a_quenched_window_that_fails_again():
+def test_a_quenched_window_that_fails_again(kinetic_fails_until_quenched):
     """A quenched window that fails on the kinetic criterion again is followed by another, the
     grains stopped once more; one whose network changed goes back to the relaxation of stage 3,
     under FIRE and no longer quenched.  (The case of the tests above, with the kinetic tolerance
     and the network record tampered with to make the windows fail.)"""
     from fricjam.dem.integrate import MODE_FIRE
-    from fricjam.dem.prepare import random_start
-    from fricjam.dem.protocol import Preparation
 
-    law = fricjam.ContactLaw(mu=math.inf)
-    prep = Preparation(random_start(64, law, Protocol(), 9), law, Protocol(), Tolerances(), 1e-6)
-    while not prep.record["quenched"]:
-        prep.advance()
+    prep = quenched_preparation()
 
     def next_stage():
         stages = len(prep.record["stages"])
