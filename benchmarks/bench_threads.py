@@ -5,12 +5,12 @@ the same moment.
 This project's VMs do not give a constant second core: the compute loop of
 ``bench_streaming.py`` has run 1.1x-2.5x faster on 2 threads than on 1, from one second to the
 next (benchmarks/README.md).  A stepper speed-up measured alone cannot tell the code's limit from
-the machine's.
-So each round here times, for 1 thread and then 2, the two loops of ``bench_streaming.py`` (a
-compute-bound one with no dependence between iterations, and the triad) and then the stepper of
-``bench_order.py`` (the static N = 1e4 state of ``bench_static.py``, tiled k x k, in spatial
-order, damped dynamics at dt = 0.1).  Each row holds the three speed-ups of one round, so the
-stepper's can be read against the machine's own ceiling of that round.
+the machine's.  So each round here times, for 1 thread and then 2, the two loops of
+``bench_streaming.py`` (a compute-bound one with no dependence between iterations, and the triad)
+and then the stepper of ``bench_order.py`` (the static N = 1e4 state of ``bench_static.py``, tiled
+k x k, in spatial order, damped dynamics at dt = 0.1), each the best of ``--repeat`` calls after
+one to warm.  Each row holds the three speed-ups of one round, so the stepper's can be read
+against the machine's own ceiling of that round.
 
     python benchmarks/bench_static.py --n 10000 --steps 10 --repeat 1 --state st.pkl   # the state
     python benchmarks/bench_threads.py --state st.pkl --tiles 1 3 --rounds 10 [--json FILE]
@@ -21,7 +21,6 @@ import json
 import os
 import pickle
 import sys
-import time
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "2")
 
@@ -29,21 +28,11 @@ import numba  # noqa: E402
 import numpy as np  # noqa: E402
 from bench_order import tiled  # noqa: E402
 from bench_static import control  # noqa: E402
-from bench_streaming import compute, triad  # noqa: E402
+from bench_streaming import best, compute, triad  # noqa: E402
 
 import fricjam  # noqa: E402
 from fricjam.dem.engine import Engine  # noqa: E402
 from fricjam.dem.prepare import spatial_order  # noqa: E402
-
-
-def timed(f, repeat):
-    """Best wall time of ``repeat`` calls of ``f``."""
-    walls = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        f()
-        walls.append(time.perf_counter() - t)
-    return min(walls)
 
 
 def main():
@@ -63,8 +52,6 @@ def main():
     b, c, out = rng.random(4_000_000), rng.random(4_000_000), np.empty(4_000_000)
     small, small_out = rng.random(100_000), np.empty(100_000)
     loops = {"compute": lambda: compute(small_out, small), "triad": lambda: triad(out, b, c, 2.0)}
-    for f in loops.values():
-        f()  # compiled
     law = fricjam.ContactLaw(mu=0.5)
     for k in a.tiles:
         pos, r0, cell = tiled(snap, k)
@@ -79,8 +66,8 @@ def main():
             for t, e in engines.items():
                 numba.set_num_threads(t)
                 for name, f in loops.items():
-                    walls[name, t] = timed(f, a.repeat)
-                walls["stepper", t] = timed(lambda: e.run(a.steps, ctl), a.repeat)
+                    walls[name, t] = best(f, a.repeat)
+                walls["stepper", t] = best(lambda: e.run(a.steps, ctl), a.repeat)
             gain = {name: walls[name, 1] / walls[name, 2] for name in ("compute", "triad",
                                                                         "stepper")}
             row = {"engine": "fricjam", "benchmark": "threads", "N": len(r0), "round": r,
