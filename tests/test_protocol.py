@@ -338,8 +338,7 @@ def kinetic_fails_until_quenched(monkeypatch):
     original = Preparation._after_confirm
 
     def after_confirm(self):
-        if self.record["quenched"] or any(st["note"].startswith("quenched")
-                                          for st in self.record["stages"]):
+        if any(st["note"].startswith("quenched") for st in self.record["stages"]):
             return original(self)
         tol = self.tol
         self.tol = replace(tol, kinetic=1e-300)
@@ -351,15 +350,20 @@ def kinetic_fails_until_quenched(monkeypatch):
     monkeypatch.setattr(Preparation, "_after_confirm", after_confirm)
 
 
-def quenched_preparation(protocol=None):
-    """The preparation of :data:`QUENCH_CASE`, advanced until its first quenched window opens."""
+def case_preparation(protocol):
+    """The preparation of :data:`QUENCH_CASE` under ``protocol``, at its start."""
     from fricjam.dem.prepare import random_start
     from fricjam.dem.protocol import Preparation
 
     n, mu, p, seed = QUENCH_CASE
-    protocol = protocol or Protocol()
     law = fricjam.ContactLaw(mu=mu)
-    prep = Preparation(random_start(n, law, protocol, seed), law, protocol, Tolerances(), p)
+    return Preparation(random_start(n, law, protocol, seed), law, protocol, Tolerances(), p)
+
+
+def quenched_preparation():
+    """The default recipe's preparation of :data:`QUENCH_CASE`, advanced until its first quenched
+    window opens."""
+    prep = case_preparation(Protocol())
     while not prep.record["quenched"]:
         assert not prep.finished, prep.record["reason"]  # the case did not arise
         prep.advance()
@@ -374,8 +378,6 @@ def test_a_window_failed_on_the_kinetic_criterion_alone_is_followed_by_a_quenche
     window converges, by the true tolerances.  (The failure is constructed: see
     :func:`kinetic_fails_until_quenched`.)"""
     from fricjam.dem.integrate import MODE_MD
-    from fricjam.dem.prepare import random_start
-    from fricjam.dem.protocol import Preparation
 
     n, mu, p, seed = QUENCH_CASE
     assert Protocol(recipe="fricjam-4").quench_window and Protocol().quench_window
@@ -385,8 +387,7 @@ def test_a_window_failed_on_the_kinetic_criterion_alone_is_followed_by_a_quenche
     s4 = four.convergence.stages
     k = next(i for i, st in enumerate(s4) if st["note"].startswith("quenched"))
     # fricjam-3 up to the same window (it would go on failing every window, with no quench)
-    law = fricjam.ContactLaw(mu=mu)
-    prep3 = Preparation(random_start(n, law, three, seed), law, three, Tolerances(), p)
+    prep3 = case_preparation(three)
     while len(prep3.record["stages"]) <= k:
         prep3.advance()
     s3 = prep3.record["stages"]
