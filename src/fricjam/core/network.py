@@ -192,6 +192,26 @@ class Network:
         }
 
 
+def finite_size_isostatic(n_grains):
+    """The isostatic contact number of a frictionless periodic 2D packing of N' non-rattlers,
+    ``z_iso(N') = 4 - 2 / N'``.
+
+    A packing that resists compression needs one contact more than its d(N' - 1) degrees of
+    freedom (the d global translations are free in a periodic box): N_c = d(N' - 1) + 1, so
+    z = 2 N_c / N' = 2d - 2(d - 1) / N' (Goodrich, Liu & Nagel, PRL 109, 095704 (2012)).
+
+    Parameters
+    ----------
+    n_grains : float or array_like
+        N' (may be a mean over packings).
+
+    Returns
+    -------
+    float or ndarray
+    """
+    return 4.0 - 2.0 / np.asarray(n_grains, dtype=float)
+
+
 def contact_network(packing, friction="packing", *, f_tol=F_TOL, mobilized_tol=MOBILIZED_TOL,
                     remove_rattlers=True):
     """The force-bearing network of a packing, its rattlers, z and mobilization.

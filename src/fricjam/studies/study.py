@@ -43,17 +43,15 @@ PRESETS = {
     "paper": {"name": "paper", "n": 1000, "mu": [0, "0+", 0.01, 0.1, 0.3, 1, 10, "inf"],
               "pressure": [5e-6, 2e-5, 1e-4, 5e-4, 2e-3, 1e-2, 3e-2], "realizations": 20,
               "seed": 0},
-    # finite size and low pressure: the realizations per N pool about the same number of modes
-    # below omega* (~1.2 / sqrt(N(omega < omega*)) in ln omega*, about 5 % where Delta z >= 0.3);
-    # spectra by "auto" (fricjam.analysis.collapse.collapse_modes): dense up to N ~ 2000, above it the
-    # exact modes below 5 omega* by slicing, omega* estimated from KPM (at N = 4096 about 15 % of
-    # the modes, a quarter of the dense time); the method and cut are recorded per task.
-    # Measured on 2 cores (2026-12-16, README): a task costs ~1.5 core-s at N = 256, ~8.5 at 1024
-    # and ~100 at 4096 (preparation 7-124 s from p = 1e-3 to 1e-6, spectra 15-50 s), so 2
-    # realizations at N = 4096 (the grains of 8 at 1024) keep the preset near an hour; 3 took ~1.5 h
+    # finite size down to where the limit is taken: p = 1e-7 (Delta z ~ 0.03 at mu = inf), a
+    # decade apart; at least 8 realizations per state at N <= 1024 and 4 at N = 4096.  Spectra by
+    # "auto" (fricjam.analysis.collapse.collapse_modes): dense up to N ~ 2000; above it omega*
+    # from the KPM integrated DOS, with the exact modes below 5 omega* by slicing beside it (the
+    # check of the KPM omega*).  Measured whole on 2 cores: benchmarks/README.md, "The scaling
+    # preset"; the larger run (8 at N = 4096, and 16384) is SCALING_CLUSTER.
     "scaling": {"name": "scaling", "n": [256, 1024, 4096], "mu": [0, "0+", 1, "inf"],
-                "pressure": [1e-6, 4e-6, 1.6e-5, 6.4e-5, 2.5e-4, 1e-3],
-                "realizations": {"256": 24, "1024": 8, "4096": 2}, "seed": 0},
+                "pressure": [1e-7, 1e-6, 1e-5, 1e-4, 1e-3],
+                "realizations": {"256": 16, "1024": 8, "4096": 4}, "seed": 0},
 }
 _TOP = {"name", "n", "mu", "pressure", "realizations", "seed", "law", "protocol", "tolerances",
         "analysis"}
