@@ -141,6 +141,30 @@ def test_collapse_modes_slice_below_a_kpm_estimate_of_omega_star(matrix):
         collapse_modes(pk, cut_factor=2)
 
 
+def test_collapse_spectra_above_the_dense_limit_are_kpm_with_the_exact_check(matrix):
+    """Above the dense limit a study's spectra are the KPM spectrum, with moments enough for a
+    kernel width of 3 % of its own omega* estimate (or the cap), and beside it the exact modes
+    below 5 omega* by slicing; at or below the limit, the dense spectrum alone; 'kpm' skips the
+    check."""
+    from fricjam.analysis.collapse import KPM_MAX_MOMENTS, KPM_RESOLUTION, collapse_spectra
+
+    pk, _, _, _ = matrix
+    friction = "on" if pk.mu > 0 else "off"
+    kpm, exact = collapse_spectra(pk, friction=friction, dense_max_dof=100)
+    assert isinstance(kpm, KPMSpectrum) and exact.method == "slice"
+    rounds = kpm.meta["moment_choice"]["rounds"]
+    assert rounds[0]["moments"] == 1024 and rounds[-1]["moments"] == kpm.n_moments
+    estimate = rounds[-1]["omega_star"]
+    assert kpm.resolution(0.0) <= KPM_RESOLUTION * estimate * 1.05 or kpm.n_moments == KPM_MAX_MOMENTS
+    assert exact.meta["cut_choice"]["omega_star"] == pytest.approx(estimate, rel=1e-12)
+    assert math.sqrt(exact.cut) == pytest.approx(5 * estimate, rel=1e-12)
+    assert [m.method for m in collapse_spectra(pk, friction=friction)] == ["dense"]
+    only = collapse_spectra(pk, friction=friction, method="kpm")
+    assert len(only) == 1 and only[0].n_moments == kpm.n_moments
+    with pytest.raises(ValueError, match="method must be"):
+        collapse_spectra(pk, method="slice")
+
+
 def test_spectra_of_every_method_round_trip(matrix, tmp_path):
     pk, _, _, lam = matrix
     top = math.sqrt(lam.max())

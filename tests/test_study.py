@@ -19,7 +19,7 @@ from fricjam.viz.figures import FIGURES
 
 TINY = {"name": "tiny", "n": 64, "mu": [0, "0+", 1], "pressure": [1e-3, 1e-2], "realizations": 2,
         "seed": 1}
-VOLATILE = ("runtime", "runtime_packing", "wall_packing")  # wall-clock columns: the only ones allowed to differ
+VOLATILE = ("runtime", "runtime_packing", "runtime_spectra", "wall_packing")  # wall-clock columns: the only ones allowed to differ
 
 
 def rows(root):
@@ -80,15 +80,34 @@ def test_tiny_study_end_to_end(tiny, capsys):
     np.testing.assert_allclose(mean, 1.0, atol=0.05)  # <f_n / <f_n>> = 1 (to the binning)
     # figures and report from the stored results
     assert cli.main(["figures", str(tiny)]) == 0
-    for name in FIGURES:
+    # every figure with something to show: no intermediate mu (fig1d), one N (no finite size),
+    # and the omega* figures only where a collapse resolved states
+    families = set(res.omega_star["mu"].map(lambda m: "0" if m == "0" else "frictional"))
+    drawn = set(FIGURES) - {"fig1d"}
+    if not len(res.omega_star):
+        drawn -= {"fig2a", "fig2b"}
+    if "frictional" not in families:
+        drawn -= {"fig3a", "fig3c"}
+    if "0" not in families:
+        drawn -= {"fig3d", "fig3e"}
+    assert {p.stem for p in (tiny / "figures").glob("fig*.png")} == {n for n in drawn if n[:3] == "fig"}
+    for name in drawn:
         for ext in ("png", "pdf"):
             assert (tiny / "figures" / f"{name}.{ext}").stat().st_size > 1000, name
+    assert not (tiny / "figures" / "fig1d.png").exists()
+    assert not (tiny / "figures" / "finite_size.png").exists()
+    claims = sorted(p.stem for p in (tiny / "figures").glob("claim_*.png"))
+    assert {"claim_z_J_frictionless", "claim_G_K_vs_delta_z", "claim_G_K_collapse"} <= set(claims)
     assert cli.main(["report", str(tiny)]) == 0
     page = (tiny / "report.html").read_text()
     pictures = ["packing_mu0", "packing_mu0+", "packing_mu1", "mode"]
     for name in pictures:
         assert (tiny / "figures" / f"{name}.png").stat().st_size > 1000, name
-    assert page.count("<img") == len(FIGURES) + len(pictures)
+    from fricjam.analysis.claims import STATEMENTS
+
+    assert page.count("<section class='claim'") == len(STATEMENTS)
+    # two sections show the z figure of mu = 0
+    assert page.count("<img") == len(drawn) + len(claims) + 1 + len(pictures)
     assert "z_J" in page and fricjam.__version__ in page
     import pandas as pd
     from matplotlib.image import imread
@@ -118,7 +137,7 @@ def test_run_of_a_done_study_writes_its_report_drawing_each_figure_once(tiny, tm
     assert cli.main(["study", "run", str(config), "--out", str(root), "--quiet"]) == 0
     assert "0 of 12 tasks run" in capsys.readouterr().out
     assert len(drawn) == 1 and (root / "report.html").stat().st_size > 1000
-    assert all((root / "figures" / f"{name}.png").exists() for name in FIGURES)
+    assert all((root / "figures" / f"{name}.png").exists() for name in ("fig1a", "fig4b", "forces"))
 
 
 def test_rerun_skips_and_failures_are_reported(tiny, tmp_path, monkeypatch):

@@ -899,3 +899,79 @@ def _window(default, delta_z_max, p_min, p_max):
     if p_max is not None:
         changes["p_max"] = float(p_max)
     return replace(default, **changes)
+
+
+# ---------------------------------------------------------------------------------------------
+# one line per claim, for tables (the CLI, the report, the README's results)
+
+
+def _pm(value, error, digits=3):
+    if value is None:
+        return "-"
+    if error is None or not math.isfinite(error):
+        return f"{value:.{digits}f}"
+    return f"{value:.{digits}f} +- {error:.{digits}f}"
+
+
+def summary(answers):
+    """One row per claim of :data:`STATEMENTS` from the answers of :func:`fit_claims` (or one
+    entry of its ``by_n``): ``key, statement, figure, window, form, result, claimed, verdict,
+    reason, pure, prefers``, as plain text."""
+    rows = []
+    for key, (statement, figure) in STATEMENTS.items():
+        a = answers.get(key)
+        if a is None:
+            continue
+        pure = a.get("pure") or {}
+        row = {"key": key, "statement": statement, "figure": figure,
+               "window": a.get("window_text", ""), "form": a.get("form", ""),
+               "verdict": a.get("verdict", "not resolved"), "reason": a.get("reason", ""),
+               "states": a.get("n", 0), "pure": "", "prefers": ""}
+        if "exponent" in a:  # a power law: the asymptotic exponent
+            row.update(result=f"s = {_pm(a['exponent'], a['exponent_error'])}",
+                       claimed=f"{a['expected']:.3g}",
+                       pure=f"{_pm(pure.get('exponent'), pure.get('exponent_error'))} "
+                            f"({pure.get('verdict', 'not resolved')})",
+                       prefers=(a.get("model_comparison") or {}).get("prefers", ""))
+        elif key == "K/p^(1/3)":
+            row.update(result=f"K0 = {_pm(a['K0'], a['K0_error'], 4)}"
+                              + (f", lowest {100 * a['lowest_deviation']:.1f} % from it"
+                                 if a.get("lowest_deviation") is not None else ""),
+                       claimed=f"K0 > 0 at {LEVEL_SIGMAS:g} sigma, lowest within "
+                               f"{100 * LEVEL_TOLERANCE:g} %",
+                       pure=f"p^{_pm(pure.get('exponent'), pure.get('exponent_error'))} "
+                            f"({pure.get('verdict', 'not resolved')})")
+        elif key == "omega_star_0+":
+            row.update(result=f"r = {_pm(a['ratio'], a['ratio_error'])}"
+                              + (f" over {a['decades']:.1f} decades" if a.get("decades") else ""),
+                       claimed=f"r >= {FINITE_FRACTION:g}",
+                       pure=f"p^{_pm(pure.get('exponent'), pure.get('exponent_error'))}")
+        elif key == "G/K_collapse":
+            fam = ", ".join(a.get("families") or [])
+            row.update(result=(f"p = {a['p_value']:.3g}" if a.get("p_value") is not None else "-")
+                       + (f" ({fam})" if fam else ""), claimed=f"p >= {P_TWO_SIGMA:g}")
+        else:  # the z verdicts
+            row.update(result=f"{'beta' if 'beta' in key else 'z_J'} = "
+                              f"{_pm(a.get('value'), a.get('value_error'), 3 if 'beta' in key else 4)}"
+                              + (f" (mu = {a['mu']})" if a.get("mu") is not None else ""),
+                       claimed=f"{a['expected']:.4g}", prefers=a.get("prefers") or "")
+        rows.append(row)
+    return rows
+
+
+def z_summary(answers):
+    """One row per mu of the z fits: ``mu, z_J (beta = 1/3), z_J and beta (both free), beta
+    (z_iso fixed), prefers``, as plain text."""
+    rows = []
+    for mu, e in (answers.get("z") or {}).items():
+        fixed, free, iso = e["beta_fixed"], e["beta_free"], e.get("iso_fixed")
+        rows.append({
+            "mu": mu, "window": e["window_text"], "states": e["n"],
+            "z_J": _pm(fixed.get("z_J"), fixed.get("z_J_error"), 4),
+            "free": (f"z_J {_pm(free.get('z_J'), free.get('z_J_error'), 4)}, beta "
+                     f"{_pm(free.get('beta'), free.get('beta_error'))} ({free['verdict']})"),
+            "iso": (f"beta {_pm(iso.get('beta'), iso.get('beta_error'))} ({iso['verdict']})"
+                    if iso else ""),
+            "prefers": (e.get("prefers") or "") + ("" if e.get("decisive") else " (not decisive)"
+                                                   if e.get("prefers") else "")})
+    return rows

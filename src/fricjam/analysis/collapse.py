@@ -431,12 +431,66 @@ CUT_FACTOR = 5.0
 #: above this fraction of the modes below the cut, the dense solve is cheaper than slicing
 #: (N = 4096, mu = 1: slicing 10 % of the modes takes 0.16 of the dense time, 20 % 0.30)
 SLICE_MAX_FRACTION = 0.5
+#: a collapse's KPM spectrum resolves its omega* estimate to this fraction (kernel width / omega*;
+#: the collapse itself needs the window above ten kernel widths)
+KPM_RESOLUTION = 0.03
+#: and uses at most this many Chebyshev moments
+KPM_MAX_MOMENTS = 16384
+
+
+def _setup(packing, matrix, options, keywords, dense_max_dof, cut_factor, source):
+    from .modes import AUTO_DENSE_MAX_DOF
+
+    if not (isinstance(cut_factor, (int, float)) and cut_factor > WINDOW[1]):
+        raise ValueError(f"cut_factor must be a number above the window's top {WINDOW[1]}, got "
+                         f"{cut_factor!r}")
+    limit = AUTO_DENSE_MAX_DOF if dense_max_dof is None else dense_max_dof
+    if not (isinstance(limit, int) and limit >= 1):
+        raise ValueError(f"dense_max_dof must be a positive integer, got {dense_max_dof!r}")
+    # the collapse is of the frictional spectrum: a frictionless packing is taken at mu = 0+
+    default = AnalysisOptions(friction="on") if options is None else options
+    return limit, dict(options=AnalysisOptions.of(default, *matrix, **keywords), source=source)
+
+
+def _estimate(kpm):
+    """The crossover fit's omega* of one packing's KPM spectrum [1 / t0, unscaled]."""
+    from .dos import density_of_states
+
+    kd = density_of_states([kpm], scale=False)
+    spectrum = Spectrum.from_kpm(kd)
+    return crossover_fit(spectrum)[0], spectrum, kd
+
+
+def _below_cut(packing, common, kpm, cut_factor, dense_fallback):
+    """The exact modes below ``cut_factor`` times the KPM estimate of omega* by slicing, where
+    the cut holds at most :data:`SLICE_MAX_FRACTION` of the modes; else the dense spectrum
+    (``dense_fallback``) or None.  Returns ``(modes or None, choice)``."""
+    from .modes import DENSE_MAX_DOF, vibrational_modes
+
+    choice = {"estimate": "kpm crossover fit", "cut_factor": float(cut_factor)}
+    try:
+        estimate, spectrum, kd = _estimate(kpm)
+        cut = cut_factor * estimate
+        fraction = spectrum.modes_below(min(cut, kd.omega_max)) / kd.n_modes
+        choice.update(omega_star=estimate, omega_max=cut, fraction=fraction)
+        method = "slice" if fraction <= SLICE_MAX_FRACTION or kpm.n_dof > DENSE_MAX_DOF else "dense"
+    except UnresolvedStateError as e:
+        if kpm.n_dof > DENSE_MAX_DOF:
+            raise
+        choice["unresolved"] = str(e)
+        method, cut = "dense", None
+    choice["method"] = method
+    if method == "dense" and not dense_fallback:
+        return None, choice
+    modes = vibrational_modes(packing, method=method, omega_max=cut, **common)
+    modes.meta["cut_choice"] = choice
+    return modes, choice
 
 
 @unconverged_alias
 def collapse_modes(packing, *matrix, method="auto", dense_max_dof=None, cut_factor=CUT_FACTOR,
                    source=None, options=None, **keywords):
-    """The spectrum of one packing as the omega* collapse needs it.
+    """The exact spectrum of one packing as the omega* collapse needs it.
 
     ``method="auto"``: the whole spectrum densely up to
     :data:`fricjam.analysis.modes.AUTO_DENSE_MAX_DOF` degrees of freedom; above, every mode below
@@ -445,7 +499,8 @@ def collapse_modes(packing, *matrix, method="auto", dense_max_dof=None, cut_fact
     a few percent of the slices.  Where the cut holds more than :data:`SLICE_MAX_FRACTION` of the
     modes, or the KPM spectrum resolves no crossover, the spectrum is dense after all.  The choice
     is recorded in ``meta["cut_choice"]``.  Any other ``method`` is passed to
-    :func:`fricjam.analysis.modes.vibrational_modes` unchanged.
+    :func:`fricjam.analysis.modes.vibrational_modes` unchanged.  :func:`collapse_spectra` is what
+    a study computes: the KPM spectrum above the dense limit, with these exact modes beside it.
 
     Parameters
     ----------
@@ -466,39 +521,93 @@ def collapse_modes(packing, *matrix, method="auto", dense_max_dof=None, cut_fact
     -------
     fricjam.analysis.modes.Modes or fricjam.analysis.kpm.KPMSpectrum
     """
-    from .dos import density_of_states
-    from .modes import AUTO_DENSE_MAX_DOF, DENSE_MAX_DOF, vibrational_modes
+    from .modes import vibrational_modes
 
-    if not (isinstance(cut_factor, (int, float)) and cut_factor > WINDOW[1]):
-        raise ValueError(f"cut_factor must be a number above the window's top {WINDOW[1]}, got "
-                         f"{cut_factor!r}")
-    limit = AUTO_DENSE_MAX_DOF if dense_max_dof is None else dense_max_dof
-    if not (isinstance(limit, int) and limit >= 1):
-        raise ValueError(f"dense_max_dof must be a positive integer, got {dense_max_dof!r}")
-    # the collapse is of the frictional spectrum: a frictionless packing is taken at mu = 0+
-    default = AnalysisOptions(friction="on") if options is None else options
-    common = dict(options=AnalysisOptions.of(default, *matrix, **keywords), source=source)
+    limit, common = _setup(packing, matrix, options, keywords, dense_max_dof, cut_factor, source)
     if method != "auto":
         return vibrational_modes(packing, method=method, **common)
     # "auto" below the limit is dense, above it KPM
     kpm = vibrational_modes(packing, method="auto", dense_max=limit, **common)
     if not isinstance(kpm, KPMSpectrum):
         return kpm
-    choice = {"estimate": "kpm crossover fit", "cut_factor": float(cut_factor)}
+    return _below_cut(packing, common, kpm, cut_factor, dense_fallback=True)[0]
+
+
+def collapse_kpm(packing, *matrix, resolution=KPM_RESOLUTION, max_moments=KPM_MAX_MOMENTS,
+                 source=None, options=None, **keywords):
+    """One packing's KPM spectrum with moments enough to resolve its own omega*.
+
+    The first spectrum has :data:`fricjam.analysis.kpm.MOMENTS` moments; its crossover fit
+    estimates omega*, and the spectrum is computed again with the moments for a kernel width of
+    ``resolution`` omega* at low frequency (``M + 1 >= pi omega_top / (2 resolution omega*)``,
+    :mod:`fricjam.analysis.kpm`), at most ``max_moments``, until the estimate asks for no more
+    (three rounds at most: an unresolved shoulder overestimates omega*).  Where no estimate can
+    be made, the moments are doubled instead.  The rounds are recorded in
+    ``meta["moment_choice"]``.
+
+    Returns
+    -------
+    fricjam.analysis.kpm.KPMSpectrum
+    """
+    from .kpm import MOMENTS
+    from .modes import vibrational_modes
+
+    _, common = _setup(packing, matrix, options, keywords, None, CUT_FACTOR, source)
+    moments, rounds = MOMENTS, []
+    while True:
+        kpm = vibrational_modes(packing, method="kpm", n_moments=moments, **common)
+        try:
+            estimate = _estimate(kpm)[0]
+            need = math.pi * kpm.omega_top / (2 * resolution * estimate) - 1
+        except UnresolvedStateError:
+            estimate, need = None, 2 * moments
+        rounds.append({"moments": moments, "omega_star": estimate})
+        more = min(max_moments, 256 * math.ceil(need / 256))
+        if more <= moments or len(rounds) == 3:
+            break
+        moments = more
+    kpm.meta["moment_choice"] = {"rounds": rounds, "resolution": float(resolution),
+                                 "max_moments": int(max_moments)}
+    return kpm
+
+
+@unconverged_alias
+def collapse_spectra(packing, *matrix, method="auto", dense_max_dof=None, cut_factor=CUT_FACTOR,
+                     source=None, options=None, **keywords):
+    """The spectra of one packing that a study's omega* collapse uses, first the one it fits.
+
+    ``method="auto"``: up to :data:`fricjam.analysis.modes.AUTO_DENSE_MAX_DOF` degrees of freedom
+    the dense spectrum alone.  Above, where dense spectra stop paying, the KPM spectrum
+    (:func:`collapse_kpm`), and beside it, as the check of the KPM omega*, the exact modes below
+    ``cut_factor`` times its estimate by slicing where that pays: up to
+    :data:`fricjam.analysis.modes.DENSE_MAX_DOF` degrees of freedom and
+    :data:`SLICE_MAX_FRACTION` of the modes.  ``"kpm"``: the KPM spectrum alone at every size;
+    ``"dense"``: the dense spectrum.
+
+    Parameters
+    ----------
+    As :func:`collapse_modes`.
+
+    Returns
+    -------
+    list of fricjam.analysis.modes.Modes or fricjam.analysis.kpm.KPMSpectrum
+        One or two spectra; the first is the collapse's.
+    """
+    from .dynamical import dynamical_matrix
+    from .modes import DENSE_MAX_DOF, vibrational_modes
+
+    if method not in ("auto", "kpm", "dense"):
+        raise ValueError(f"method must be 'auto', 'kpm' or 'dense', got {method!r}")
+    limit, common = _setup(packing, matrix, options, keywords, dense_max_dof, cut_factor, source)
+    if method == "dense":
+        return [vibrational_modes(packing, method="dense", **common)]
+    if method == "auto" and dynamical_matrix(packing, options=common["options"]).n_dof <= limit:
+        return [vibrational_modes(packing, method="dense", **common)]
+    kpm = collapse_kpm(packing, **common)
+    if method == "kpm" or kpm.n_dof > DENSE_MAX_DOF:
+        return [kpm]
     try:
-        kd = density_of_states([kpm], scale=False)
-        spectrum = Spectrum.from_kpm(kd)
-        estimate = crossover_fit(spectrum)[0]
-        cut = cut_factor * estimate
-        fraction = spectrum.modes_below(min(cut, kd.omega_max)) / kd.n_modes
-        choice.update(omega_star=estimate, omega_max=cut, fraction=fraction)
-        cheaper = fraction <= SLICE_MAX_FRACTION or kpm.n_dof > DENSE_MAX_DOF
-        method = "slice" if cheaper else "dense"
-    except UnresolvedStateError as e:
-        if kpm.n_dof > DENSE_MAX_DOF:
-            raise
-        choice["unresolved"] = str(e)
-        method, cut = "dense", None
-    modes = vibrational_modes(packing, method=method, omega_max=cut, **common)
-    modes.meta["cut_choice"] = {**choice, "method": method}
-    return modes
+        exact, _ = _below_cut(packing, common, kpm, cut_factor, dense_fallback=False)
+    except UnresolvedStateError:
+        exact = None
+    return [kpm] if exact is None else [kpm, exact]

@@ -51,40 +51,35 @@ def cmd_study_run(args):
 
 
 def cmd_fit(args):
-    from ..analysis.claims import CLAIMS, fit_claims
+    from ..analysis.claims import fit_claims, summary, z_summary
+    from ..core.store import jsonable
     from ..studies.results import load_results
 
     res = load_results(args.root)
     fits = fit_claims(res.table, res.omega_star, args.delta_z_max, args.p_min, args.p_max)
-    keys = ["exponent", "exponent_error", "prefactor", "prefactor_error", "chi2", "dof", "n",
-            "window", "verdict", "left_out", "full_range", "expected"]
-    zkeys = ["z_J", "z_J_error", "beta", "beta_error", "beta_fixed", "chi2", "dof", "n", "window",
-             "left_out"]
-    out = {c.key: {k: fits[c.key].get(k) for k in keys} for c in CLAIMS}
-    out["z"] = {mu: {k: v.get(k) for k in zkeys} for mu, v in fits["z"].items()}
-    out["z_beta_free"] = {mu: {k: v.get(k) for k in zkeys + ["verdict"]}
-                          for mu, v in fits["z_beta_free"].items()}
-    out["n_system"] = fits.get("n_system")
-    if "by_n" in fits:
-        out["by_n"] = {n: {c.key: {k: f[c.key].get(k) for k in keys[:9]} for c in CLAIMS}
-                       for n, f in fits["by_n"].items()}
     if args.json:
-        json.dump(out, sys.stdout, indent=2)
+        # strict JSON: a number that could not be computed is null
+        json.dump(jsonable(fits, nonfinite="null"), sys.stdout, indent=1, allow_nan=False)
         print()
         return 0
-    print(f"{'claim':<32} {'window':<22} {'exponent':>17} {'claimed':>8} {'chi2/dof':>9} "
-          f"{'states':>6}  verdict")
-    for c in CLAIMS:
-        f = out[c.key]
-        e = "-" if f["exponent"] is None else f"{f['exponent']:.3f} +- {f['exponent_error']:.3f}"
-        chi = f"{f['chi2'] / f['dof']:.2f}" if f.get("dof") else "-"
-        print(f"{c.key:<32} {fits[c.key]['window_text']:<22} {e:>17} {c.expected:>8.3g} "
-              f"{chi:>9} {f['n']:>6}  {f['verdict']}")
-    for mu, f in out["z"].items():
-        g = out["z_beta_free"][mu]
-        zj = "-" if f["z_J"] is None else f"{f['z_J']:.4f} +- {f['z_J_error']:.4f}"
-        beta = "-" if g["beta"] is None else f"{g['beta']:.3f} +- {g['beta_error']:.3f}"
-        print(f"z, mu={mu:<6} z_J (beta=1/3) {zj:<20} beta free: {beta:<16} {g['verdict']}")
+    print(f"N = {fits['n_system']}: the asymptotic answer of each claim (the pure windowed fit "
+          "beside it)")
+    print(f"{'claim':<36} {'window':<16} {'result':<34} {'claimed':<10} {'verdict':<13} "
+          f"{'pure fit':<26} prefers")
+    for r in summary(fits):
+        print(f"{r['key']:<36} {r['window']:<16} {r['result']:<34} {r['claimed'][:10]:<10} "
+              f"{r['verdict']:<13} {r['pure']:<26} {r['prefers']}")
+    print()
+    print(f"{'mu':<6} {'z_J (beta = 1/3)':<20} {'z_J and beta free':<48} "
+          f"{'z_iso fixed':<28} prefers")
+    for r in z_summary(fits):
+        print(f"{r['mu']:<6} {r['z_J']:<20} {r['free']:<48} {r['iso']:<28} {r['prefers']}")
+    for key, t in (fits.get("finite_size") or {}).items():
+        sizes = ", ".join(f"N={r['n']}: {r['exponent']:.3f}" if r["exponent"] is not None
+                          else f"N={r['n']}: -" for r in t["sizes"])
+        trend = ("" if t["slope_ln_n"] is None else
+                 f"; d s / d ln N = {t['slope_ln_n']:.3f} +- {t['slope_error']:.3f} ({t['trend']})")
+        print(f"finite size, {key}: {sizes}{trend}")
     return 0
 
 

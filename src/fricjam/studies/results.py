@@ -40,7 +40,7 @@ FORCE_BINS = np.linspace(0.0, 6.0, 61)
 MOBILIZATION_BINS = np.append(np.linspace(0.0, 0.98, 50), 1.01)
 _OMEGA_COLUMNS = ["n", "mu", "pressure_target", "family", "omega_star", "error", "fit_error", "bootstrap",
                   "systematic", "systematic_estimated", "offset", "reference", "crossover",
-                  "half_plateau", "z", "delta_z", "n_packings"]
+                  "half_plateau", "z", "delta_z", "n_packings", "spectrum"]
 
 
 @dataclass
@@ -72,7 +72,7 @@ def collect(root):
     import pandas as pd
     import xarray as xr
 
-    from ..core.store import atomic_write
+    from ..core.store import atomic_write, jsonable
 
     root = Path(root)
     spec = root / "study.json"
@@ -104,16 +104,17 @@ def collect(root):
               "n_packings": np.zeros(dims, dtype=int), "omega_star": np.full(dims, np.nan),
               "omega_star_error": np.full(dims, np.nan),
               "omega_star_scan": np.full(dims + (len(OVERLAPS),), np.nan)}
-    left_out, om_rows = [], []
+    left_out, om_rows, check = [], [], []
     for a, (n, (_, pooled, result)) in enumerate(zip(sizes, per_n)):
         for (mu, p), d in pooled.items():
             i, j = mus.index(mu), ps.index(p)
             arrays["dos"][a, i, j] = d.histogram(bins=edges)[1]
             arrays["idos"][a, i, j] = d.integrated(IDOS_GRID)
             arrays["n_packings"][a, i, j] = d.n_packings
-        rows_n, left_n, values = result
+        rows_n, left_n, values, check_n = result
         om_rows += rows_n
         left_out += left_n
+        check += check_n
         for (mu, p), (w, e, sc) in values.items():
             i, j = mus.index(mu), ps.index(p)
             arrays["omega_star"][a, i, j], arrays["omega_star_error"][a, i, j] = w, e
@@ -138,14 +139,15 @@ def collect(root):
                "left_out": json.dumps(left_out)})
     fits = _fits(table, omega_table, study)
     fits["left_out"] = left_out
+    fits["kpm_check"] = check
     with atomic_write(root / "results.parquet") as tmp:
         table.to_parquet(tmp, index=False)
     with atomic_write(root / "omega_star.parquet") as tmp:
         omega_table.to_parquet(tmp, index=False)
     with atomic_write(root / "dos.nc") as tmp:
         ds.to_netcdf(tmp, engine="h5netcdf")
-    with atomic_write(root / "fits.json") as tmp:
-        tmp.write_text(json.dumps(fits, indent=1))
+    with atomic_write(root / "fits.json") as tmp:  # strict JSON: what was not computed is null
+        tmp.write_text(json.dumps(jsonable(fits, nonfinite="null"), indent=1, allow_nan=False))
     return load_results(root)
 
 
@@ -183,28 +185,67 @@ def force_statistics(root, table, sizes, mus, ps):
 def _collect_size(root, study, table, n):
     """The pooled DOS and the omega* collapses of the states of system size n.
 
-    Returns ``(top, pooled, (omega rows, left out, {(mu, p): (omega*, error, scan)}))``.
+    Each task's modes file holds the spectrum the collapse fits first (dense, or KPM above the
+    dense limit) and, beside a KPM one, the exact modes below its cut: those are collapsed too,
+    as the check of the KPM omega* (``check`` rows).
+
+    Returns ``(top, pooled, (omega rows, left out, {(mu, p): (omega*, error, scan)}, check
+    rows))``.
     """
-    from ..analysis.collapse import omega_star, window_scan
     from ..analysis.dos import density_of_states
     from ..analysis.spectrum import Spectrum, UnresolvedStateError
     from ..io.hdf5 import load_modes
 
-    spectra, keys, pooled, early, top = [], [], {}, [], 0.0
+    from ..analysis.dos import KPMDensity
+
+    primary, exact, kinds, keys, pooled, early, top = [], [], [], [], {}, [], 0.0
     for mu, p, tasks in _states(study, table, n):
         if not tasks:
             continue
-        modes = [m for t in tasks for m in load_modes(root / "tasks" / t / "modes.h5")]
-        d = density_of_states(modes)
+        files = [load_modes(root / "tasks" / t / "modes.h5") for t in tasks]
+        d = density_of_states([f[0] for f in files])
         pooled[mu, p] = d
         top = max(top, float(d.range_top))
+        label = f"N={n}, mu={mu}, p={p:g}"
         try:
-            spectra.append(Spectrum.from_dos(d, f"N={n}, mu={mu}, p={p:g}"))
+            primary.append(Spectrum.from_dos(d, label))
             keys.append((mu, p))
+            kinds.append("kpm" if isinstance(d, KPMDensity) else "exact")
         except UnresolvedStateError as e:
             early.append({"n": n, "mu": mu, "pressure_target": p, "reason": str(e)})
-    # omega*: one collapse per family (frictionless mu = 0 with 2 dof per grain; all frictional
-    # states, mu = 0+ included), dropping the states that do not resolve their window
+            continue
+        checks = [m for f in files for m in f[1:] if m.method != "kpm"]
+        try:
+            exact.append(Spectrum.from_dos(density_of_states(checks), label)
+                         if len(checks) == len(files) else None)
+        except UnresolvedStateError:
+            exact.append(None)
+    rows, left_out, values = _collapse(table, n, primary, keys, kinds, early)
+    check = []
+    live = [k for k, sp in enumerate(exact) if sp is not None]
+    if live:  # the same collapse on the exact spectra of the states that have them
+        sub_rows, _, _ = _collapse(table, n, [exact[k] for k in live], [keys[k] for k in live],
+                                   ["exact"] * len(live), [])
+        ref = {(r["mu"], r["pressure_target"]): r for r in sub_rows}
+        for r in rows:
+            e = ref.get((r["mu"], r["pressure_target"]))
+            if e is None:
+                continue
+            sig = math.hypot(r["fit_error"], e["fit_error"])
+            check.append({"n": n, "mu": r["mu"], "pressure_target": r["pressure_target"],
+                          "kpm": r["omega_star"], "kpm_error": r["error"],
+                          "exact": e["omega_star"], "exact_error": e["error"],
+                          "difference_sigmas": (r["omega_star"] - e["omega_star"]) / sig
+                          if sig > 0 else None})
+    return top, pooled, (rows, left_out, values, check)
+
+
+def _collapse(table, n, spectra, keys, kinds, early):
+    """omega*: one collapse per family (frictionless mu = 0 with 2 dof per grain; all frictional
+    states, mu = 0+ included), dropping the states that do not resolve their window."""
+    from ..analysis.collapse import omega_star, window_scan
+    from ..analysis.spectrum import UnresolvedStateError
+
     left_out, om_rows, values = list(early), [], {}
     families = [[k for k, key in enumerate(keys) if key[0] == "0"],
                 [k for k, key in enumerate(keys) if key[0] != "0"]]
@@ -241,8 +282,8 @@ def _collect_size(root, study, table, n):
                             "reference": pos == res.reference, "crossover": res.alternatives["crossover"][pos],
                             "half_plateau": res.alternatives["half_plateau"][pos],
                             "z": sub["z"].mean(), "delta_z": sub["delta_z"].mean(),
-                            "n_packings": len(sub)})
-    return top, pooled, (om_rows, left_out, values)
+                            "n_packings": len(sub), "spectrum": kinds[k]})
+    return om_rows, left_out, values
 
 
 def _fit(fn, *args):

@@ -355,7 +355,7 @@ def _shared_packing(task, root):
 
 
 def _run_task(task, root, out):
-    from ..analysis.collapse import collapse_modes
+    from ..analysis.collapse import collapse_spectra
     from ..analysis.elasticity import FloppyNetworkError, elastic_moduli
     from ..analysis.options import AnalysisOptions
     from ..io.hdf5 import save_modes
@@ -378,16 +378,21 @@ def _run_task(task, root, out):
         a = task.study.analysis
         options = AnalysisOptions(variant=a["variant"], friction=friction_mode(task.mu),
                                   mobilized=a["mobilized"])
-        modes = collapse_modes(pk, options=options, method=a.get("method", "auto"),
-                               source=str(pk_path.relative_to(root)))
-        save_modes([modes], out / "modes.h5")
+        # the collapse's spectrum first; above the dense limit the exact check beside the KPM one
+        spectra = collapse_spectra(pk, options=options, method=a.get("method", "auto"),
+                                   source=str(pk_path.relative_to(root)))
+        save_modes(spectra, out / "modes.h5")
+        modes = spectra[0]
+        exact = next((m for m in spectra if m.method != "kpm"), None)
         net = modes.meta["network"]
         row.update({"z": net["z"], "z_all": net["z_all"], "rattler_fraction": net["rattler_fraction"],
                     "mobilized_fraction": net["mobilized_fraction"], "n_m": net["n_m"],
-                    "delta_z": net["delta_z"], "method": modes.method,
-                    "omega_max": math.sqrt(modes.cut) if getattr(modes, "cut", None) else None,
-                    "zero_modes": None if modes.method == "kpm" else modes.n_zero,
-                    "negative_modes": None if modes.method == "kpm" else modes.n_negative})
+                    "delta_z": net["delta_z"], "method": "+".join(m.method for m in spectra),
+                    "moments": modes.n_moments if modes.method == "kpm" else None,
+                    "omega_max": math.sqrt(exact.cut) if getattr(exact, "cut", None) else None,
+                    "zero_modes": None if exact is None else exact.n_zero,
+                    "negative_modes": None if exact is None else exact.n_negative,
+                    "runtime_spectra": time.perf_counter() - t0 - t_pack})
         try:
             m = elastic_moduli(pk, options=options)
             row.update({"K": m.bulk, "G": m.shear, "G1": m.shear_1, "G2": m.shear_2,

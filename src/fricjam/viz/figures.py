@@ -1,7 +1,7 @@
 """The seed paper's figures from a collected study (stored results only), PNG and PDF.
 
 ===========  =====================================================================
-fig1a        z against p^(1/3) per mu, with the fitted z_J + A p^beta
+fig1a        z against p^(1/3) per mu, with the fitted z_J + A p^(1/3)
 fig1b-e      DOS per mu (0, 0+, an intermediate mu, the largest mu) at several p,
              frequencies scaled by p^(1/6)
 fig2a        omega* against the upper edge of the overlap window
@@ -12,31 +12,33 @@ fig3c        omega* against Delta z = z - 3
 fig3d, 3e    frictionless omega* against p and against z - 4
 fig4a        K / p^(1/3) and G / p^(1/3) (stress-strain and energy G) against p
 fig4b        G / K against Delta z (both conventions)
-
-slopes       local slopes d ln y / d ln x of the windowed claims
-ratios       y / x^claimed against x (flat where a claim holds)
-finite_size  the windowed exponents against N (studies with several N)
 forces       P(f_n / <f_n>) per mu at the lowest and the highest pressure
 mobilization P(|f_t| / (mu f_n)) per finite frictional mu at the lowest and highest pressure
 ===========  =====================================================================
 
-:func:`make_figures` also draws :data:`PICTURES`: one packing per mu at the lowest pressure
-(``packing_mu<mu>.png``, :func:`fricjam.viz.draw.draw_packing`) and the lowest mode of one frictional
-one (``mode.png``), from the study's packing files.
+Beside them, :func:`make_figures` draws one figure per claim (``claim_<key>``: the data that test
+it and their local slopes, :mod:`fricjam.viz.claim_figures`), and for studies with several N
+``finite_size`` and ``n_delta_z``; and :data:`PICTURES`: one packing per mu at the lowest
+pressure (``packing_mu<mu>.png``, :func:`fricjam.viz.draw.draw_packing`) and the lowest mode of
+one frictional one (``mode.png``), from the study's packing files.  A figure with nothing to
+show (a mu the study does not have) is not drawn.
 
-Dashed lines are the power laws of ``fits.json`` with their fitted exponents, over the states
-each was fitted on.  With several system sizes the paper's figures show the largest.  The style
-is the package's own (:data:`STYLE`), applied in a context so that a user's settings are
-untouched.
+Dashed lines in the paper's figures are the pure windowed power laws of ``fits.json`` over the
+states each was fitted on (the claim figures show the asymptotic fits).  With several system
+sizes the paper's figures show the largest.  Legends sit outside the axes.  The style is the
+package's own (:data:`STYLE`), applied in a context so that a user's settings are untouched.
 """
 
 from pathlib import Path
 
 import numpy as np
 
+from ..analysis.claims import STATEMENTS
+from .claim_figures import SHARED, claim_figure, figure_name, finite_size, n_delta_z
+
 #: the package's matplotlib style
 STYLE = {
-    "figure.figsize": (4.2, 3.3), "figure.dpi": 100, "savefig.dpi": 200,
+    "figure.figsize": (5.6, 3.3), "figure.dpi": 100, "savefig.dpi": 200,
     "font.size": 9, "axes.labelsize": 10, "axes.titlesize": 10, "legend.fontsize": 7,
     "legend.frameon": False, "axes.spines.top": False, "axes.spines.right": False,
     "lines.linewidth": 1.3, "lines.markersize": 4, "xtick.direction": "in",
@@ -77,18 +79,22 @@ class _View:
 
 
 def _power(ax, fit, x, **kw):
+    states = (fit or {}).get("states")
+    fit = (fit or {}).get("pure", fit)  # a claim: its pure windowed fit, over its states
     if not fit or "error" in fit or fit.get("exponent") is None:
         return
-    if fit.get("states"):  # a claim: draw it over the states it was fitted on
-        x = [s["x"] for s in fit["states"]]
+    if states:
+        x = [s["x"] for s in states]
     x = np.geomspace(np.nanmin(x), np.nanmax(x), 50)
     ax.plot(x, fit.get("offset", 0.0) + fit["prefactor"] * x ** fit["exponent"], "--",
             color=kw.pop("color", "0.4"), lw=1, label=kw.pop("label", f"exponent {fit['exponent']:.2f}"))
 
 
 def _legend(ax, **kw):
+    """The legend outside the axes, so that it never covers data."""
     if ax.get_legend_handles_labels()[0]:
-        ax.legend(**kw)
+        ax.legend(**{"loc": "upper left", "bbox_to_anchor": (1.02, 1.0), "borderaxespad": 0.0,
+                     **kw})
 
 
 def _by_state(table, col):
@@ -115,15 +121,28 @@ def make_figures(results, out=None):
     out.mkdir(parents=True, exist_ok=True)
     view = _View(res)  # the paper's figures are of the largest system size
     written = []
+
+    def save(name, fig):
+        for ext in ("png", "pdf"):
+            path = out / f"{name}.{ext}"
+            with atomic_write(path) as tmp:
+                fig.savefig(tmp, format=ext)
+            written.append(path)
+
     with _style():
         for name, draw in FIGURES.items():
             fig, ax = _new()
-            draw(view, ax)
-            for ext in ("png", "pdf"):
-                path = out / f"{name}.{ext}"
-                with atomic_write(path) as tmp:
-                    fig.savefig(tmp, format=ext)
-                written.append(path)
+            if draw(view, ax) is not False:
+                save(name, fig)
+        view.fits = res.fits
+        for key in (k for k in STATEMENTS if k not in SHARED):
+            fig = claim_figure(view, key)
+            if fig is not None:
+                save(figure_name(key), fig)
+        for name, draw in (("finite_size", finite_size), ("n_delta_z", n_delta_z)):
+            fig = draw(res)
+            if fig is not None:
+                save(name, fig)
     written += list(pictures(res, out).values())
     return written
 
@@ -143,10 +162,11 @@ def fig1a(res, ax):
         m, e = mean[mean["mu"] == mu], sem[sem["mu"] == mu]
         x = m["pressure_target"].values ** (1 / 3)
         ax.errorbar(x, m["z"], yerr=e["z"].fillna(0), fmt="o-", label=f"mu={mu}")
-        fit = res.fits["z"].get(mu, {})
+        fit = res.fits["z"].get(mu, {}).get("beta_fixed", {})
+        window = res.fits["z"].get(mu, {}).get("window", {})
         if fit.get("z_J") is not None:  # z_J + A p^(1/3) on its window
             p = np.geomspace(m["pressure_target"].min(),
-                             min(m["pressure_target"].max(), fit["window"]["p_max"] or np.inf), 50)
+                             min(m["pressure_target"].max(), window.get("p_max") or np.inf), 50)
             ax.plot(p ** (1 / 3), fit["z_J"] + fit["A"] * p ** fit["beta"], "--", color="0.5",
                     lw=0.8)
     ax.set_xlabel(r"$p^{1/3}$")
@@ -157,17 +177,16 @@ def fig1a(res, ax):
 def _dos_panel(res, ax, mu):
     ds = res.dos
     if mu is None or mu not in list(ds["mu"].values):
-        ax.text(0.5, 0.5, "no such mu in this study", ha="center", transform=ax.transAxes)
-        return
+        return False
+    colour, _ = _by_pressure(res, ax, styles=False)
     for p in ds["pressure"].values:
         d = ds["dos"].sel(mu=mu, pressure=p).values
         if np.all(np.isnan(d)):
             continue
-        ax.stairs(d, _edges(ds["omega"].values), label=f"p={p:g}")
+        ax.stairs(d, _edges(ds["omega"].values), color=colour(p))
     ax.set_title(f"mu = {mu}")
     ax.set_xlabel(r"$\omega / p^{1/6}$")
     ax.set_ylabel(r"$D(\omega)$")
-    _legend(ax)
 
 
 def _edges(centres):
@@ -186,50 +205,81 @@ def _selected(res):
 
 
 def fig1b(res, ax):
-    _dos_panel(res, ax, _selected(res)[0])
+    return _dos_panel(res, ax, _selected(res)[0])
 
 
 def fig1c(res, ax):
-    _dos_panel(res, ax, _selected(res)[1])
+    return _dos_panel(res, ax, _selected(res)[1])
 
 
 def fig1d(res, ax):
-    _dos_panel(res, ax, _selected(res)[2])
+    return _dos_panel(res, ax, _selected(res)[2])
 
 
 def fig1e(res, ax):
-    _dos_panel(res, ax, _selected(res)[3])
+    return _dos_panel(res, ax, _selected(res)[3])
+
+
+_STYLES = ("-", "--", ":", "-.")
+
+
+def _by_pressure(res, ax, styles=True):
+    """Colour by pressure (a log colour bar) and line style by mu, for the figures with one curve
+    per state: returns ``(colour(p), style(mu))`` and adds the colour bar and (``styles``) a
+    legend of mu."""
+    import matplotlib as mpl
+    from matplotlib.lines import Line2D
+
+    ps = res.study["pressure"]
+    norm = mpl.colors.LogNorm(min(ps), max(ps) if max(ps) > min(ps) else 10 * min(ps))
+    cmap = mpl.colormaps["viridis"]
+    mus = list(res.study["mu"])
+    ax.figure.colorbar(mpl.cm.ScalarMappable(norm=norm, cmap=cmap), ax=ax, label="$p$",
+                       pad=0.02)
+    if styles:
+        handles = [Line2D([], [], color="0.3", ls=_STYLES[k % len(_STYLES)], label=f"mu = {mu}")
+                   for k, mu in enumerate(mus)]
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.25, 1.0),
+                  borderaxespad=0.0)
+    return (lambda p: cmap(norm(p))), (lambda mu: _STYLES[mus.index(mu) % len(_STYLES)])
 
 
 def fig2a(res, ax):
     ds = res.dos
+    if not np.isfinite(ds["omega_star_scan"].values).any():
+        return False
+    colour, style = _by_pressure(res, ax)
     for mu in ds["mu"].values:
         for p in ds["pressure"].values:
             row = ds["omega_star_scan"].sel(mu=mu, pressure=p).values
             if np.any(np.isfinite(row)):
-                ax.semilogy(ds["overlap"].values, row, "o-", ms=2.5, label=f"mu={mu}, p={p:g}")
+                ax.semilogy(ds["overlap"].values, row, marker="o", ls=style(str(mu)), ms=2.5,
+                            color=colour(p))
     ax.set_xlabel(r"$\omega_{\rm overlap}$")
     ax.set_ylabel(r"$\omega^* / p^{1/6}$")
-    _legend(ax, ncol=2, fontsize=5)
 
 
 def fig2b(res, ax):
     ds, om = res.dos, res.omega_star
+    if not len(om):
+        return False
     x = ds["omega_grid"].values
+    colour, style = _by_pressure(res, ax)
     for _, r in om.iterrows():
         i = ds["idos"].sel(mu=r["mu"], pressure=r["pressure_target"]).values
         w = r["omega_star"]
         keep = i > 0
-        ax.loglog(x[keep] / w, i[keep] / w * np.exp(-r["offset"]), lw=1,
-                  label=f"mu={r['mu']}, p={r['pressure_target']:g}")
+        ax.loglog(x[keep] / w, i[keep] / w * np.exp(-r["offset"]), lw=1, ls=style(r["mu"]),
+                  color=colour(r["pressure_target"]))
     ax.axvspan(1, 3, color="0.92", zorder=0)
     ax.set_xlabel(r"$\omega / \omega^*$")
     ax.set_ylabel(r"$I(\omega) / \omega^*$")
-    _legend(ax, ncol=2, fontsize=5)
 
 
 def _omega_vs(res, ax, mus, xcol, fit):
     om = res.omega_star
+    if not len(om) or not om["mu"].isin(mus).any():
+        return False
     for mu in mus:
         w = om[om["mu"] == mu]
         if len(w):
@@ -244,7 +294,8 @@ def _omega_vs(res, ax, mus, xcol, fit):
 
 
 def fig3a(res, ax):
-    _omega_vs(res, ax, _mus(res, True), "pressure_target", None)
+    if _omega_vs(res, ax, _mus(res, True), "pressure_target", None) is False:
+        return False
     om = res.omega_star
     for k, mu in enumerate(_mus(res, True)):
         w = om[om["mu"] == mu]
@@ -265,17 +316,22 @@ def fig3b(res, ax):
 
 
 def fig3c(res, ax):
-    _omega_vs(res, ax, _mus(res, True), "delta_z", res.fits.get("omega_star_vs_delta_z"))
+    if _omega_vs(res, ax, _mus(res, True), "delta_z", res.fits.get("omega_star_vs_delta_z")) is False:
+        return False
     ax.set_xlabel(r"$\Delta z = z - 3$")
 
 
 def fig3d(res, ax):
-    _omega_vs(res, ax, _mus(res, False), "pressure_target", res.fits.get("frictionless_omega_star_vs_p"))
+    if _omega_vs(res, ax, _mus(res, False), "pressure_target",
+                 res.fits.get("frictionless_omega_star_vs_p")) is False:
+        return False
     ax.set_xlabel("$p$ (frictionless)")
 
 
 def fig3e(res, ax):
-    _omega_vs(res, ax, _mus(res, False), "delta_z", res.fits.get("frictionless_omega_star_vs_z4"))
+    if _omega_vs(res, ax, _mus(res, False), "delta_z",
+                 res.fits.get("frictionless_omega_star_vs_delta_z")) is False:
+        return False
     ax.set_xlabel("$z - 4$ (frictionless)")
 
 
@@ -295,7 +351,7 @@ def fig4a(res, ax):
                     label="G (energy)" if k == 0 else "_GU")
     ax.set_xlabel("$p$")
     ax.set_ylabel(r"$K / p^{1/3}$, $G / p^{1/3}$")
-    _legend(ax, ncol=2, fontsize=5)
+    _legend(ax)
 
 
 def fig4b(res, ax):
@@ -317,83 +373,9 @@ def fig4b(res, ax):
     _legend(ax)
 
 
-#: the claims drawn in the slope, ratio and finite-size figures
-_MAIN_CLAIMS = ("omega_star_vs_delta_z", "G/K_vs_delta_z", "frictionless_omega_star_vs_z4")
-
-
-def slopes(res, ax):
-    """Local slopes d ln y / d ln x between neighbouring states of the windowed claims: flat at
-    the claimed exponent where the claim holds."""
-    for k, key in enumerate(_MAIN_CLAIMS):
-        fit = res.fits.get(key) or {}
-        pts = fit.get("local_slopes") or []
-        c = _COLORS[k % len(_COLORS)]
-        if pts:
-            ax.errorbar([q["x"] for q in pts], [q["slope"] for q in pts],
-                        yerr=[q["error"] for q in pts], fmt="o-", color=c, label=key)
-            ax.axhline(fit["expected"], color=c, lw=0.6, ls=":")
-    ax.set_xscale("log")
-    ax.set_xlabel(r"$\Delta z$ (mid-point of neighbouring states)")
-    ax.set_ylabel(r"local slope $d\ln y / d\ln x$")
-    _legend(ax)
-
-
-def ratios(res, ax):
-    """y / x^claimed against x (omega*/Delta z, (G/K)/Delta z, ...): flat where a claim holds."""
-    for k, key in enumerate(_MAIN_CLAIMS):
-        fit = res.fits.get(key) or {}
-        pts = fit.get("ratio") or []
-        if pts:
-            ax.errorbar([q["x"] for q in pts], [q["ratio"] for q in pts],
-                        yerr=[q["error"] for q in pts], fmt="o-", color=_COLORS[k % len(_COLORS)],
-                        label=f"{key} / x^{fit['expected']:g}")
-    z = res.fits.get("z") or {}
-    for k, (mu, fit) in enumerate(z.items()):
-        if fit.get("z_J") is None:
-            continue
-        t = res.table[(res.table["mu"] == mu) & res.table["converged"].astype(bool)]
-        m = t.groupby("pressure_target")["z"].mean()
-        p = m.index.values
-        ax.plot(p ** (1 / 3), (m.values - fit["z_J"]) / p ** (1 / 3), "s--", mfc="none", ms=3,
-                color=_COLORS[(k + 3) % len(_COLORS)], label=f"(z - z_J)/p^(1/3), mu={mu}")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel(r"$x$ ($\Delta z$, or $p^{1/3}$)")
-    ax.set_ylabel(r"$y / x^{\beta_{\rm claim}}$")
-    _legend(ax, fontsize=5)
-
-
-def finite_size(res, ax):
-    """The windowed exponents against the system size (one point per N)."""
-    by_n = res.fits.get("by_n") or {}
-    if not by_n:
-        ax.text(0.5, 0.5, "one system size in this study", ha="center", transform=ax.transAxes)
-        return
-    from matplotlib.ticker import NullFormatter
-
-    sizes = sorted(int(n) for n in by_n)
-    for k, key in enumerate(_MAIN_CLAIMS):
-        e = [by_n[str(n)][key] for n in sizes]
-        keep = [q.get("exponent") is not None for q in e]
-        c = _COLORS[k % len(_COLORS)]
-        ax.errorbar([n for n, ok in zip(sizes, keep) if ok], [q["exponent"] for q in e if q.get("exponent") is not None],
-                    yerr=[q["exponent_error"] for q in e if q.get("exponent") is not None],
-                    fmt="o-", color=c, label=key)
-        ax.axhline(e[0]["expected"], color=c, lw=0.6, ls=":")
-    ax.set_xscale("log")
-    # the studied sizes as the ticks: a log axis labels its minor ticks too, which overlap
-    ax.set_xticks(sizes, [str(n) for n in sizes])
-    ax.xaxis.set_minor_formatter(NullFormatter())
-    ax.set_xlabel("$N$")
-    ax.set_ylabel("windowed exponent (dotted: claimed)")
-    _legend(ax, fontsize=5)
-
-
 def _pdfs(res, ax, var, coord, mus):
     ds = res.dos
-    if var not in ds:
-        ax.text(0.5, 0.5, "not in this collection:\nrun 'fricjam study collect' again",
-                ha="center", va="center", transform=ax.transAxes)
+    if var not in ds:  # collected by an older fricjam: 'fricjam study collect' again
         return False
     x = ds[coord].values
     ps = res.study["pressure"]
@@ -405,6 +387,8 @@ def _pdfs(res, ax, var, coord, mus):
             if np.isfinite(y).any() and np.nansum(y) > 0:
                 ax.plot(x, np.where(y > 0, y, np.nan), ls, color=_COLORS[k % len(_COLORS)],
                         label=f"mu={mu}" if ls == "-" else "_")
+    if not ax.lines:
+        return False
     ax.set_yscale("log")
     ax.set_title(f"solid p = {min(ps):g}, dashed p = {max(ps):g}", fontsize=8)
     return True
@@ -412,25 +396,26 @@ def _pdfs(res, ax, var, coord, mus):
 
 def forces(res, ax):
     """P(f_n / <f_n>) of the network contacts (mu = 0+ shares the mu = 0 packings)."""
-    if _pdfs(res, ax, "force_pdf", "force", [m for m in res.study["mu"] if m != "0+"]):
-        ax.set_xlabel(r"$f_n / \langle f_n \rangle$")
-        ax.set_ylabel("PDF")
-        _legend(ax)
+    if not _pdfs(res, ax, "force_pdf", "force", [m for m in res.study["mu"] if m != "0+"]):
+        return False
+    ax.set_xlabel(r"$f_n / \langle f_n \rangle$")
+    ax.set_ylabel("PDF")
+    _legend(ax)
 
 
 def mobilization(res, ax):
     """P(|f_t| / (mu f_n)): the peak at 1 is the fully mobilized (sliding) contacts."""
     finite = [m for m in res.study["mu"] if m not in ("0", "0+", "inf")]
-    if _pdfs(res, ax, "mobilization_pdf", "mobilization", finite):
-        ax.set_xlabel(r"$|f_t| / (\mu f_n)$")
-        ax.set_ylabel("PDF")
-        _legend(ax)
+    if not _pdfs(res, ax, "mobilization_pdf", "mobilization", finite):
+        return False
+    ax.set_xlabel(r"$|f_t| / (\mu f_n)$")
+    ax.set_ylabel("PDF")
+    _legend(ax)
 
 
 FIGURES = {"fig1a": fig1a, "fig1b": fig1b, "fig1c": fig1c, "fig1d": fig1d, "fig1e": fig1e,
            "fig2a": fig2a, "fig2b": fig2b, "fig3a": fig3a, "fig3b": fig3b, "fig3c": fig3c,
-           "fig3d": fig3d, "fig3e": fig3e, "fig4a": fig4a, "fig4b": fig4b, "slopes": slopes,
-           "ratios": ratios, "finite_size": finite_size, "forces": forces,
+           "fig3d": fig3d, "fig3e": fig3e, "fig4a": fig4a, "fig4b": fig4b, "forces": forces,
            "mobilization": mobilization}
 
 

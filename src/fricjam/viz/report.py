@@ -1,86 +1,252 @@
-"""One self-contained HTML report of a collected study: the seed paper's claims tested where the
-paper makes them (window, exponent, chi^2/dof, verdict, the full-range number beside it and the
-states left out), every figure, and the provenance."""
+"""One self-contained HTML report of a collected study, for a physicist who reads it without the
+code: the status of every state, the answer to each of the seed paper's claims in a section of
+its own (the figure that tests it beside its local slopes, a caption with the verdict and its
+reason, the asymptotic and the pure fits, the states left out counted per reason), the contact
+number per mu, the finite-size trends, the paper's figures with captions, and the provenance."""
 
 import base64
 import html
 import json
+import re
 import time
+from collections import Counter
 from pathlib import Path
 
 from .._version import __version__
-from ..analysis.claims import CLAIMS, MAX_EXPONENT_ERROR, MIN_STATES
+from ..analysis.claims import CLAIMS, SIGMAS, STATEMENTS, summary, z_summary
+
+_POWER = {c.key: c for c in CLAIMS}
+_NAMES = {"delta_z": "Delta z", "delta_z_iso": "z - z_iso(N')", "pressure": "p",
+          "omega_star": "omega*/p^(1/6)", "G/K": "G/K", "G/K_energy": "G/K (energy G)",
+          "K/p^(1/3)": "K/p^(1/3)"}
+#: a caption for each of the paper's figures
+FIGURE_CAPTIONS = {
+    "fig1a": "z (rattlers removed) against p^(1/3) per mu, with z_J + A p^(1/3) on p <= 1e-3 "
+             "(paper Fig. 1a).",
+    "fig1b": "The DOS at mu = 0 per pressure, omega scaled by p^(1/6) (paper Fig. 1b).",
+    "fig1c": "The DOS at mu = 0+, the frictionless packings with tangential springs (paper "
+             "Fig. 1c).",
+    "fig1d": "The DOS at an intermediate mu (paper Fig. 1d).",
+    "fig1e": "The DOS at the largest mu (paper Fig. 1e).",
+    "fig2a": "omega* against the upper edge of the overlap window: flat where the collapse does "
+             "not depend on the window (paper Fig. 2a).",
+    "fig2b": "The integrated DOS collapsed along the diagonal, I(x omega*) / omega* against x; "
+             "the window [1, 3] shaded (paper Fig. 2b).",
+    "fig3a": "omega*/p^(1/6) against p per frictional mu (paper Fig. 3a).",
+    "fig3b": "z - 3 against p per frictional mu (paper Fig. 3b).",
+    "fig3c": "omega*/p^(1/6) against Delta z = z - 3, the pure windowed fit dashed (paper "
+             "Fig. 3c).",
+    "fig3d": "The frictionless omega*/p^(1/6) against p.",
+    "fig3e": "The frictionless omega*/p^(1/6) against z - 4.",
+    "fig4a": "K/p^(1/3) (filled) and G/p^(1/3) (open: stress-strain and energy G) against p "
+             "(paper Fig. 4a).",
+    "fig4b": "G/K against Delta z, both conventions of G (paper Fig. 4b).",
+    "forces": "P(f_n / <f_n>) of the network contacts per mu, at the lowest (solid) and highest "
+              "(dashed) pressure.",
+    "mobilization": "P(|f_t| / (mu f_n)) per finite mu: the peak at 1 is the fully mobilized "
+                    "contacts.",
+    "finite_size": "The asymptotic exponent of each claim against N.",
+    "n_delta_z": "Each Delta z claim's ratio y / x^claimed against N Delta z, one marker per N "
+                 "(Goodrich, Liu & Nagel 2012).",
+}
 
 
-def _pm(value, error, digits=3):
-    if value is None:
-        return "&ndash;"
-    if error is None:
-        return f"{value:.{digits}f}"
-    return f"{value:.{digits}f} &plusmn; {error:.{digits}f}"
-
-
-def _chi2(fit):
-    if fit.get("chi2") is None or not fit.get("dof"):
-        return "&ndash;"
-    return f"{fit['chi2'] / fit['dof']:.2f}"
+def _e(text):
+    return html.escape(str(text))
 
 
 def _verdict(v):
     colour = {"consistent": "#2a7d2a", "inconsistent": "#b22222"}.get(v, "#777")
-    return f"<b style='color:{colour}'>{html.escape(v)}</b>"
+    return f"<b class='verdict' style='color:{colour}'>{_e(v)}</b>"
 
 
-def _left(fit):
-    rows = fit.get("left_out") or []
+def _anchor(key):
+    return "claim-" + re.sub(r"[^A-Za-z0-9]+", "-", key).strip("-")
+
+
+def _image(figs, name):
+    path = figs / f"{name}.png"
+    if not path.exists():
+        return None
+    return f"<img alt='{_e(name)}' src='data:image/png;base64,{base64.b64encode(path.read_bytes()).decode()}'>"
+
+
+def _reason_counts(rows):
+    """States left out: a count per reason (state labels and numbers folded) and the details."""
     if not rows:
-        return "none"
-    return "<br>".join(html.escape(f"mu={r.get('mu')}, p={r.get('pressure', float('nan')):g}: "
-                                   f"{r['reason']}") for r in rows)
+        return "<p>States left out: none.</p>"
+    def kind(r):
+        text = re.sub(r"state '[^']*': ", "", r["reason"])
+        return re.sub(r"\d[\d.e+-]*", "#", text)
+
+    counts = Counter(kind(r) for r in rows)
+    items = "".join(f"<li>{n} &times; {_e(k)}</li>" for k, n in counts.most_common())
+    details = "".join(f"<li>N={_e(r.get('n'))}, mu={_e(r.get('mu'))}, "
+                      f"p={r.get('pressure', r.get('pressure_target', float('nan'))):g}: "
+                      f"{_e(r['reason'])}</li>" for r in rows)
+    return (f"<p>States left out ({len(rows)}):</p><ul>{items}</ul>"
+            f"<details><summary>which states</summary><ul>{details}</ul></details>")
 
 
-def _claim_rows(fits):
+def _caption(key, a, figure):
+    statement = STATEMENTS[key][0]
+    if key in _POWER:
+        c = _POWER[key]
+        what = (f"Left: {_NAMES.get(c.y, c.y)} against {_NAMES.get(c.x, c.x)} per mu "
+                f"({a.get('window_text')}), with the asymptotic fit {a.get('form')} (solid) and "
+                "the pure power law (dashed); right: the local slopes between neighbouring "
+                "pressures, the claimed exponent dotted, the asymptotic fit's slope solid, their "
+                "trend dashed.")
+    elif key == "K/p^(1/3)":
+        what = ("Left: K/p^(1/3) against p at mu = 0 with K0 + c p^(1/3); right: its local "
+                "slopes against p.")
+    elif key == "omega_star_0+":
+        what = ("Left: omega*/p^(1/6) against p at mu = 0+, dotted half its value at the highest "
+                "pressure; right: its local slopes against p (critical scaling would give 1/3).")
+    elif key == "G/K_collapse":
+        what = ("Left: G/K against Delta z per frictional mu with one common curve; right: each "
+                "state's ratio to it (one at every Delta z if G/K depends on Delta z alone).")
+    else:
+        what = ("Left: z minus its reference against p with the fitted forms of z(p); right: the "
+                "local slopes of z minus the reference.")
+    return (f"{_e(what)} Paper {_e(figure)}: {_e(statement)}. Verdict: {_verdict(a['verdict'])}, "
+            f"because {_e(a.get('reason', ''))}.")
+
+
+def _details(key, a):
+    """A small table of the numbers behind a claim's verdict."""
+    rows = []
+    if key in _POWER:
+        pure, mc, tr = a.get("pure") or {}, a.get("model_comparison") or {}, a.get("slope_trend") or {}
+        chi = (f"{a['chi2'] / a['dof']:.2f}" if a.get("dof") else "-")
+        rows.append(("asymptotic (a)", a.get("form"), _num(a.get("exponent"), a.get("exponent_error")),
+                     f"b = {_num(a.get('correction'), a.get('correction_error'))}, chi2/dof {chi}",
+                     a["verdict"]))
+        pchi = (f"{pure['chi2'] / pure['dof']:.2f}" if pure.get("dof") else "-")
+        rows.append(("pure windowed (c)", "y = a x^s", _num(pure.get("exponent"), pure.get("exponent_error")),
+                     f"chi2/dof {pchi}", pure.get("verdict", "")))
+        rows.append(("local slopes (b)", "slope = s0 + t x^q",
+                     _num(tr.get("s0"), tr.get("s0_error")), f"{tr.get('n', 0)} slopes; the "
+                     f"smallest x: {_num((tr.get('smallest') or {}).get('slope'), (tr.get('smallest') or {}).get('error'))}",
+                     "approaches the claim" if tr.get("approaches") else "diagnostic"))
+        rows.append(("model comparison", "AICc", f"delta = {_num(mc.get('delta_aicc'), None, 1)}",
+                     f"delta chi2 = {_num(mc.get('delta_chi2'), None, 1)}",
+                     f"prefers {mc.get('prefers')}"))
+    elif key == "K/p^(1/3)":
+        pure = a.get("pure") or {}
+        rows.append(("levels off", a.get("form"), f"K0 = {_num(a.get('K0'), a.get('K0_error'), 4)}",
+                     f"lowest p: {_num(a.get('lowest'), None, 4)}", a["verdict"]))
+        rows.append(("pure windowed", "K/p^(1/3) = a p^s", _num(pure.get("exponent"), pure.get("exponent_error")),
+                     "", pure.get("verdict", "")))
+    elif key == "G/K_collapse":
+        amp = a.get("amplitudes") or {}
+        rows.append(("one curve", a.get("form"), f"p = {_num(a.get('p_value'), None, 4)}",
+                     f"delta chi2 = {_num(a.get('delta_chi2'), None, 1)}; amplitudes " +
+                     ", ".join(f"mu={m}: {_num(v['amplitude'], v['error'])}" for m, v in amp.items()),
+                     a["verdict"]))
+    else:
+        rows.append((key, a.get("form"), _num(a.get("value"), a.get("value_error"), 4),
+                     f"claimed {a.get('expected', 0):.4g}", a["verdict"]))
+    body = "".join("<tr>" + "".join(f"<td>{_e(v)}</td>" for v in r) + "</tr>" for r in rows)
+    return ("<table><tr><th>answer</th><th>form</th><th>value</th><th>also</th><th>verdict</th>"
+            f"</tr>{body}</table>")
+
+
+def _num(v, e, digits=3):
+    if v is None:
+        return "-"
+    return f"{v:.{digits}f}" + (f" +- {e:.{digits}f}" if e is not None else "")
+
+
+def _claim_sections(fits, figs):
+    from .claim_figures import figure_name
+
     out = []
-    for c in CLAIMS:
-        f = fits.get(c.key) or {}
-        full = f.get("full_range") or {}
-        out.append(
-            f"<tr><td>{html.escape(c.paper)}<br><small>{html.escape(c.key)}</small></td>"
-            f"<td>{c.expected:g}</td><td>{html.escape(f.get('window_text', ''))}</td>"
-            f"<td>{_pm(f.get('exponent'), f.get('exponent_error'))}</td><td>{_chi2(f)}</td>"
-            f"<td>{f.get('n', 0)}</td><td>{_verdict(f.get('verdict', 'not resolved'))}</td>"
-            f"<td>{_pm(full.get('exponent'), full.get('exponent_error'))} "
-            f"({full.get('n', 0)} states, {html.escape(full.get('verdict', ''))})</td>"
-            f"<td><small>{_left(f)}</small></td></tr>")
+    for key, (statement, figure) in STATEMENTS.items():
+        a = fits.get(key)
+        if a is None:
+            continue
+        img = _image(figs, figure_name(key))
+        body = (f"<figure>{img}<figcaption>{_caption(key, a, figure)}</figcaption></figure>" if img
+                else f"<p class='nofigure'>No states to draw. Verdict: {_verdict(a['verdict'])}, "
+                     f"because {_e(a.get('reason', ''))}.</p>")
+        out.append(f"<section class='claim' id='{_anchor(key)}'><h3>{_e(statement)} "
+                   f"<small>({_e(figure)}; <code>{_e(key)}</code>)</small></h3>{body}"
+                   f"{_details(key, a)}{_reason_counts(a.get('left_out'))}</section>")
     return "".join(out)
 
 
-def _z_rows(fits, mus):
-    out = []
-    for mu in mus:
-        a, b = (fits.get("z") or {}).get(mu, {}), (fits.get("z_beta_free") or {}).get(mu, {})
-        out.append(
-            f"<tr><td>{html.escape(mu)}</td><td>{html.escape(a.get('window_text', ''))}</td>"
-            f"<td>{_pm(a.get('z_J'), a.get('z_J_error'))}</td><td>{_chi2(a)}</td>"
-            f"<td>{_pm(b.get('z_J'), b.get('z_J_error'))}</td>"
-            f"<td>{_pm(b.get('beta'), b.get('beta_error'))}</td><td>{_chi2(b)}</td>"
-            f"<td>{_verdict(b.get('verdict', 'not resolved'))}</td></tr>")
-    return "".join(out)
-
-
-def _finite_size(fits):
-    by_n = fits.get("by_n") or {}
-    if not by_n:
-        return ""
-    sizes = sorted(by_n, key=int)
-    head = "".join(f"<th>N = {n}</th>" for n in sizes)
+def _answers_table(fits):
     rows = "".join(
-        f"<tr><td>{html.escape(c.key)}</td>" + "".join(
-            f"<td>{_pm(by_n[n][c.key].get('exponent'), by_n[n][c.key].get('exponent_error'))}"
-            f"<br><small>{html.escape(by_n[n][c.key].get('verdict', ''))}</small></td>"
-            for n in sizes) + "</tr>" for c in CLAIMS)
-    return (f"<h3>Windowed exponents against the system size</h3><table><tr><th>claim</th>{head}"
-            f"</tr>{rows}</table>")
+        f"<tr><td><a href='#{_anchor(r['key'])}'>{_e(r['statement'])}</a></td>"
+        f"<td>{_e(r['figure'])}</td><td>{_e(r['window'])}</td><td>{_e(r['result'])}</td>"
+        f"<td>{_e(r['claimed'])}</td><td>{_verdict(r['verdict'])}</td><td>{_e(r['pure'])}</td>"
+        f"</tr>" for r in summary(fits))
+    return ("<table><tr><th>claim</th><th>paper</th><th>window</th><th>asymptotic answer</th>"
+            f"<th>claimed</th><th>verdict</th><th>pure windowed fit</th></tr>{rows}</table>")
+
+
+def _z_table(fits):
+    rows = "".join(f"<tr><td>{_e(r['mu'])}</td><td>{_e(r['window'])}</td><td>{_e(r['z_J'])}</td>"
+                   f"<td>{_e(r['free'])}</td><td>{_e(r['iso'])}</td><td>{_e(r['prefers'])}</td></tr>"
+                   for r in z_summary(fits))
+    return ("<table><tr><th>mu</th><th>window</th><th>z_J (beta = 1/3)</th>"
+            "<th>z_J and beta free</th><th>z_iso(N') fixed</th><th>AICc prefers</th></tr>"
+            f"{rows}</table>")
+
+
+def _status_table(t, study):
+    """Packings per state (mu x p, per N): ok, and each other status with its count."""
+    out = []
+    for n in sorted(int(v) for v in t["n"].unique()):
+        head = "".join(f"<th>p = {p:g}</th>" for p in study["pressure"])
+        rows = []
+        for mu in study["mu"]:
+            cells = []
+            for p in study["pressure"]:
+                sel = t[(t["n"] == n) & (t["mu"] == mu) & (t["pressure_target"] == p)]
+                counts = sel["status"].value_counts().to_dict()
+                text = ", ".join(f"{c} {s}" for s, c in sorted(counts.items(), key=lambda x: x[0] != "ok"))
+                cells.append(f"<td>{_e(text or '-')}</td>")
+            rows.append(f"<tr><td>mu = {_e(mu)}</td>{''.join(cells)}</tr>")
+        out.append(f"<table><caption>N = {n}</caption><tr><th></th>{head}</tr>{''.join(rows)}</table>")
+    return "".join(out)
+
+
+def _finite_size(fits, figs):
+    trends = fits.get("finite_size")
+    if not trends:
+        return ""
+    sizes = sorted({r["n"] for t in trends.values() for r in t["sizes"]})
+    head = "".join(f"<th>N = {n}</th>" for n in sizes)
+    rows = []
+    for key, t in trends.items():
+        cells = {r["n"]: r for r in t["sizes"]}
+        row = "".join(f"<td>{_num(cells[n]['exponent'], cells[n]['exponent_error'])}<br>"
+                      f"<small>{_e(cells[n]['verdict'])}</small></td>" for n in sizes)
+        trend = "-" if t["slope_ln_n"] is None else \
+            f"{t['slope_ln_n']:.3f} +- {t['slope_error']:.3f} ({t['trend']})"
+        rows.append(f"<tr><td>{_e(key)}</td>{row}<td>{_e(trend)}</td></tr>")
+    imgs = "".join(f"<figure>{img}<figcaption>{_e(FIGURE_CAPTIONS[n])}</figcaption></figure>"
+                   for n in ("finite_size", "n_delta_z") if (img := _image(figs, n)))
+    return (f"<h2>Finite size</h2><p>The asymptotic answer of each claim at each N, and its "
+            f"trend: a straight line in ln N, 'none' where its slope is within {SIGMAS:g} sigma "
+            f"of 0.</p><table><tr><th>claim</th>{head}<th>d s / d ln N</th></tr>{''.join(rows)}"
+            f"</table>{imgs}")
+
+
+def _kpm_check(fits):
+    rows = fits.get("kpm_check") or []
+    if not rows:
+        return ""
+    body = "".join(f"<tr><td>{r['n']}</td><td>{_e(r['mu'])}</td><td>{r['pressure_target']:g}</td>"
+                   f"<td>{_num(r['kpm'], r['kpm_error'], 4)}</td>"
+                   f"<td>{_num(r['exact'], r['exact_error'], 4)}</td>"
+                   f"<td>{_num(r['difference_sigmas'], None, 2)}</td></tr>" for r in rows)
+    return ("<h3>omega* from the KPM integrated DOS against the exact modes</h3><p>The same "
+            "packings; the difference in units of the two errors combined.</p><table><tr><th>N</th>"
+            "<th>mu</th><th>p</th><th>KPM</th><th>exact (sliced)</th><th>difference / sigma</th>"
+            f"</tr>{body}</table>")
 
 
 def write_report(results, path=None):
@@ -94,57 +260,48 @@ def write_report(results, path=None):
     figs = res.root / "figures"
     written = make_figures(res)  # always from the current collected results
     fits, t = res.fits, res.table
-
-    def figure(name, caption=None):
-        data = base64.b64encode((figs / f"{name}.png").read_bytes()).decode()
-        return (f"<figure><img src='data:image/png;base64,{data}'><figcaption>"
-                f"{html.escape(caption or name)}</figcaption></figure>")
-
-    images = "".join(figure(n) for n in FIGURES)
-    drawn = [p.stem for p in written if p.stem.startswith("packing_") or p.stem == "mode"]
-    pictures = "".join(figure(n, "lowest mode" if n == "mode" else n.replace("packing_", ""))
-                       for n in drawn)
-    status = t["status"].value_counts().to_dict()
-    left = fits.get("left_out", [])
-    left_html = "".join(f"<li>N={x.get('n')}, mu={html.escape(str(x['mu']))}, "
-                        f"p={x['pressure_target']:g}: {html.escape(x['reason'])}</li>"
-                        for x in left) or "<li>none</li>"
+    drawn = {p.stem for p in written if p.suffix == ".png"}
+    gallery = "".join(f"<figure>{_image(figs, n)}<figcaption>{_e(FIGURE_CAPTIONS[n])}</figcaption>"
+                      f"</figure>" for n in FIGURES if n in drawn)
+    pictures = "".join(f"<figure>{_image(figs, n)}<figcaption>"
+                       f"{'the lowest non-zero mode' if n == 'mode' else n.replace('packing_', '')}"
+                       f"</figcaption></figure>" for n in sorted(drawn)
+                       if n.startswith("packing_") or n == "mode")
     sizes = sorted(int(n) for n in t["n"].unique())
-    page = f"""<!doctype html><html><head><meta charset="utf-8">
-<title>fricjam study {html.escape(res.study['name'])}</title>
-<style>body{{font-family:sans-serif;max-width:1200px;margin:2em auto;color:#222}}
-table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 8px;font-size:88%;vertical-align:top}}
-figure{{display:inline-block;margin:6px;width:340px}}img{{width:100%}}figcaption{{text-align:center}}
-pre{{background:#f6f6f6;padding:8px;font-size:80%;overflow-x:auto}}</style></head><body>
-<h1>fricjam study "{html.escape(res.study['name'])}"</h1>
-<p>{len(t)} packings of N = {', '.join(map(str, sizes))}, mu in {html.escape(', '.join(res.study['mu']))},
-p in {', '.join(f'{p:g}' for p in res.study['pressure'])}.  Status: {html.escape(json.dumps(status))}
-(not converged and floppy packings are left out of the fits, not counted as failures).</p>
-<h2>The paper's claims, tested where the paper makes them</h2>
-<p>Somfai, van Hecke, Ellenbroek, Shundyak &amp; van Saarloos, PRE 75, 020301(R) (2007).
-Fits on N = {fits.get('n_system')}, weighted by the spread over realizations (bootstrap over packings
-per state).  Verdict: <i>consistent</i> if the exponent is within 2 standard errors of the claim,
-<i>not resolved</i> with fewer than {MIN_STATES} states in the window or an exponent error above
-{MAX_EXPONENT_ERROR}.</p>
-<table><tr><th>claim (paper)</th><th>exponent claimed</th><th>window</th><th>exponent</th>
-<th>chi&sup2;/dof</th><th>states</th><th>verdict</th><th>full range</th><th>states left out</th></tr>
-{_claim_rows(fits)}</table>
-<h3>z = z_J + A p^beta per mu</h3>
-<table><tr><th>mu</th><th>window</th><th>z_J (beta = 1/3)</th><th>chi&sup2;/dof</th>
-<th>z_J (beta free)</th><th>beta</th><th>chi&sup2;/dof</th><th>verdict (beta = 1/3)</th></tr>
-{_z_rows(fits, res.study['mu'])}</table>
-{_finite_size(fits)}
-<h3>omega* states left out of the collapse</h3><ul>{left_html}</ul>
+    page = f"""<!doctype html><html lang="en"><head><meta charset="utf-8">
+<title>fricjam study {_e(res.study['name'])}</title>
+<style>body{{font-family:sans-serif;max-width:1250px;margin:2em auto;color:#222;line-height:1.35}}
+table{{border-collapse:collapse;margin:0.8em 0}}td,th{{border:1px solid #ccc;padding:3px 8px;font-size:88%;vertical-align:top}}
+caption{{text-align:left;font-weight:bold}}section.claim{{border-top:1px solid #bbb;margin-top:1.5em}}
+figure{{display:inline-block;margin:6px;max-width:100%}}section.claim figure{{display:block;margin:0}}
+section.claim img{{width:860px;max-width:100%}}.gallery figure{{width:380px}}.gallery img{{width:100%}}
+figcaption{{font-size:90%}}pre{{background:#f6f6f6;padding:8px;font-size:80%;overflow-x:auto}}</style></head><body>
+<h1>fricjam study "{_e(res.study['name'])}"</h1>
+<p>{len(t)} packings of N = {', '.join(map(str, sizes))}, mu in {_e(', '.join(res.study['mu']))},
+p in {', '.join(f'{p:g}' for p in res.study['pressure'])}.  Claims of Somfai, van Hecke, Ellenbroek,
+Shundyak &amp; van Saarloos, PRE 75, 020301(R) (2007), answered on N = {fits.get('n_system')}.</p>
+<h2>Status</h2><p>Packings per state: ok, not converged (missed the criteria within the step
+budget) and floppy (no moduli); all but "ok" are left out of the fits.</p>{_status_table(t, res.study)}
+<h2>The answers</h2>
+<p>Each scaling claim is judged by the leading exponent of a fit with one analytic correction (the
+asymptotic answer); the pure power law on the same window is shown beside it.  A statistic is
+<i>consistent</i> within {SIGMAS:g} standard errors of the claim (errors scaled by sqrt(chi2/dof)
+where it exceeds 1); the forms, windows and rules are those of <code>fricjam.analysis.claims</code>,
+fixed before the data.</p>{_answers_table(fits)}
+{_claim_sections(fits, figs)}
+<h2>Contact number per mu</h2>{_z_table(fits)}
+{_finite_size(fits, figs)}
+<h2>The omega* collapse</h2>{_reason_counts(fits.get('left_out'))}{_kpm_check(fits)}
+<h2>The paper's figures</h2><div class="gallery">{gallery}</div>
 <h2>Packings at the lowest pressure</h2>
 <p>Grains to scale, force-bearing contacts of width f_n / &lt;f_n&gt;, fully mobilized contacts in
 red, rattlers open; and the lowest non-zero mode of one of them (arrows: translations, colour:
-rotations).</p>{pictures}
-<h2>Figures</h2>{images}
+rotations).</p><div class="gallery">{pictures}</div>
 <h2>Provenance</h2>
 <p>report by fricjam {__version__}; packings analysed by fricjam
-{html.escape(', '.join(sorted(set(map(str, t['version'])))))}; written {time.strftime('%Y-%m-%d %H:%M:%S %Z')};
+{_e(', '.join(sorted(set(map(str, t['version'])))))}; written {time.strftime('%Y-%m-%d %H:%M:%S %Z')};
 total task runtime {t['runtime'].sum():.1f} s (sum over tasks).</p>
-<pre>{html.escape(json.dumps(res.study, indent=1))}</pre>
+<pre>{_e(json.dumps(res.study, indent=1))}</pre>
 </body></html>"""
     with atomic_write(path) as tmp:
         tmp.write_text(page)
