@@ -299,6 +299,9 @@ def state_table(table, omega_table, seed=0):
                 st["omega_star_err"] = float(omega_fit_errors(w)[0])
                 w = w.iloc[0]
                 st["omega_star"] = float(w["omega_star"])
+                if "log_covariance" in w and w["log_covariance"] is not None:
+                    st["omega_star_cov"] = (str(w["collapse"]), int(w["collapse_index"]),
+                                            np.asarray(w["log_covariance"], dtype=float))
                 if "systematic_estimated" in w and not bool(w["systematic_estimated"]):
                     st["excluded"]["omega_star"] = "the systematic error of omega* could not be estimated"
             else:
@@ -384,6 +387,30 @@ def _label(s):
     return {"n": s["n"], "mu": s["mu"], "pressure": s["pressure"]}
 
 
+def log_covariance(points):
+    """The covariance of ln omega* between the points' states where all are omega* of one
+    collapse (:attr:`fricjam.analysis.collapse.OmegaStar.log_covariance`), else None."""
+    cs = [p[0].get("omega_star_cov") for p in points]
+    if not cs or any(c is None for c in cs) or len({c[0] for c in cs}) != 1:
+        return None
+    idx = [c[1] for c in cs]
+    cov = np.array([[c[2][j] for j in idx] for c in cs])
+    return 0.5 * (cov + cov.T)
+
+
+def _fit_cov(points, y, slope):
+    """The covariance of ln y for a fit of ``points`` of the quantity ``y``: omega* of one collapse
+    carries its correlations, anything else its per-state errors; the x errors are added on the
+    diagonal (effective variance, ``slope(x)`` the local slope).  None where there is no
+    covariance to use (the per-state errors are then widened instead)."""
+    if y != "omega_star":
+        return None
+    cov = log_covariance(points)
+    if cov is None:
+        return None
+    return cov + np.diag([(slope(q[1]) * q[4] / q[1]) ** 2 for q in points])
+
+
 def evaluate(claim, states, window=None, n=None):
     """Answer one power-law claim on the states of its family (of system size ``n``, if given).
 
@@ -410,10 +437,10 @@ def evaluate(claim, states, window=None, n=None):
                       for u in inside]}
     corrected = _corrected_summary(inside, claim)
     res.update(corrected)
-    res["pure"] = _power_summary(inside, claim.expected)
-    res["full_range"] = _power_summary(usable, claim.expected)
+    res["pure"] = _power_summary(inside, claim.expected, claim.y)
+    res["full_range"] = _power_summary(usable, claim.expected, claim.y)
     res["model_comparison"] = model_comparison(res["pure"], corrected)
-    res["local_slopes"] = family_slopes(inside)
+    res["local_slopes"] = family_slopes(inside, claim.y)
     res["slope_trend"] = slope_trend(res["local_slopes"], claim.correction, claim.expected)
     res["ratio"] = [{**_label(u[0]), "x": u[1], "ratio": u[2] / u[1] ** claim.expected,
                      "error": u[3] / u[1] ** claim.expected} for u in inside]
@@ -425,11 +452,12 @@ def _widened(points, slope):
     return [q[2] * math.hypot(q[3] / q[2], slope(q[1]) * q[4] / q[1]) for q in points]
 
 
-def _power_summary(points, expected):
+def _power_summary(points, expected, quantity=None):
     """The pure power law ``y = a x^s`` of (state, x, y, y error, x error) points, with the
     verdict (its exponent error scaled by the PDG factor).  The errors of x (Delta z is a mean
     over realizations too) enter by the effective-variance method: the relative error of y is
-    widened by s * (x error / x), s from a first fit."""
+    widened by s * (x error / x), s from a first fit.  omega* of one collapse (``quantity``
+    "omega_star") is fitted with its covariance between states (generalized least squares)."""
     out = {"exponent": None, "exponent_error": None, "prefactor": None, "prefactor_error": None,
            "chi2": None, "dof": None, "n": len(points), "form": "y = a x^s"}
     if len(points) >= 2:
@@ -437,7 +465,10 @@ def _power_summary(points, expected):
             x, y = [p[1] for p in points], [p[2] for p in points]
             fit = fits.fit_power_law(x, y, [p[3] for p in points])
             for _ in range(2):
-                fit = fits.fit_power_law(x, y, _widened(points, lambda _, s=fit.exponent: s))
+                slope = (lambda _, s=fit.exponent: s)
+                cov = _fit_cov(points, quantity, slope)
+                fit = fits.fit_power_law(x, y, None if cov is not None else
+                                         _widened(points, slope), cov=cov)
             out.update(exponent=fit.exponent,
                        exponent_error=scaled_error(fit.exponent_error, fit.chi2, fit.dof),
                        prefactor=fit.prefactor, prefactor_error=fit.prefactor_error,
@@ -460,8 +491,10 @@ def _corrected_summary(points, claim):
             c = np.asarray(x, dtype=float) ** q
             fit = fits.fit_corrected_power_law(x, y, [p[3] for p in points], c)
             for _ in range(2):
+                slope = (lambda xx, f=fit: float(f.local_slope(xx**q, q)))
+                cov = _fit_cov(points, claim.y, slope)
                 fit = fits.fit_corrected_power_law(
-                    x, y, _widened(points, lambda xx, f=fit: float(f.local_slope(xx**q, q))), c)
+                    x, y, None if cov is not None else _widened(points, slope), c, cov=cov)
             out.update(exponent=fit.exponent,
                        exponent_error=scaled_error(fit.exponent_error, fit.chi2, fit.dof),
                        prefactor=fit.prefactor, correction=fit.correction,
@@ -494,9 +527,10 @@ def _finite(v):
     return v if v is not None and math.isfinite(v) else None
 
 
-def local_slopes(x, y, e, ex=None):
+def local_slopes(x, y, e, ex=None, cov=None):
     """d ln y / d ln x between neighbouring points (in the order given), with errors (of y, and
-    of x times the slope when ``ex`` is given)."""
+    of x times the slope when ``ex`` is given).  With ``cov``, the covariance of ln y, the error
+    of ln y_{k+1} - ln y_k is taken from it (correlated errors partly cancel)."""
     ex = [0.0] * len(x) if ex is None else ex
     out = []
     for k in range(len(x) - 1):
@@ -504,20 +538,25 @@ def local_slopes(x, y, e, ex=None):
         if dl == 0:
             continue
         slope = (math.log(y[k + 1]) - math.log(y[k])) / dl
-        err = math.hypot(math.hypot(e[k] / y[k], e[k + 1] / y[k + 1]),
-                         slope * math.hypot(ex[k] / x[k], ex[k + 1] / x[k + 1])) / abs(dl)
+        if cov is None:
+            dy = math.hypot(e[k] / y[k], e[k + 1] / y[k + 1])
+        else:
+            dy = math.sqrt(max(cov[k, k] + cov[k + 1, k + 1] - 2 * cov[k, k + 1], 0.0))
+        err = math.hypot(dy, slope * math.hypot(ex[k] / x[k], ex[k + 1] / x[k + 1])) / abs(dl)
         out.append({"x": math.sqrt(x[k] * x[k + 1]), "slope": slope, "error": err})
     return out
 
 
-def family_slopes(points):
+def family_slopes(points, quantity=None):
     """Local slopes between neighbouring pressures of each mu (the sequences the physics
-    orders), labelled by mu and the two pressures, sorted by x."""
+    orders), labelled by mu and the two pressures, sorted by x; omega* with the covariance of
+    its collapse."""
     out = []
     for mu in dict.fromkeys(p[0]["mu"] for p in points):
         seq = sorted((p for p in points if p[0]["mu"] == mu), key=lambda p: p[0]["pressure"])
-        for k, row in enumerate(local_slopes(*zip(*[(p[1], p[2], p[3], p[4]) for p in seq]))
-                                if len(seq) > 1 else []):
+        cov = log_covariance(seq) if quantity == "omega_star" else None
+        for k, row in enumerate(local_slopes(*zip(*[(p[1], p[2], p[3], p[4]) for p in seq]),
+                                             cov=cov) if len(seq) > 1 else []):
             out.append({**row, "mu": mu, "pressures": [seq[k][0]["pressure"],
                                                        seq[k + 1][0]["pressure"]]})
     return sorted(out, key=lambda r: r["x"])
@@ -603,15 +642,17 @@ def finite_limit(states, n=None):
            "n": len(usable), "left_out": left_out, "ratio": None, "ratio_error": None,
            "decades": None, "expected": FINITE_FRACTION,
            "states": [{**_label(u[0]), "x": u[1], "y": u[2], "error": u[3]} for u in usable]}
-    res["pure"] = _power_summary(usable, 0.0)
-    res["local_slopes"] = family_slopes(usable)
+    res["pure"] = _power_summary(usable, 0.0, "omega_star")
+    res["local_slopes"] = family_slopes(usable, "omega_star")
     if len(usable) < 2:
         res["verdict"], res["reason"] = "not resolved", f"{len(usable)} resolved states where 2 are needed"
         return res
     lo, hi = usable[0], usable[-1]
     decades = math.log10(hi[1] / lo[1])
     r = lo[2] / hi[2]
-    err = r * math.hypot(lo[3] / lo[2], hi[3] / hi[2])
+    cov = log_covariance([lo, hi])  # one collapse: the shifts common to both cancel in r
+    err = r * (math.sqrt(max(cov[0, 0] + cov[1, 1] - 2 * cov[0, 1], 0.0)) if cov is not None
+               else math.hypot(lo[3] / lo[2], hi[3] / hi[2]))
     res.update(ratio=r, ratio_error=err, decades=decades, value=r, value_error=err)
     text = f"omega*(p = {lo[1]:g}) / omega*(p = {hi[1]:g}) = {r:.3f} +- {err:.3f}"
     if decades < FINITE_DECADES:

@@ -230,6 +230,12 @@ class OmegaStar:
     scale : str or float
     n_bootstrap : int
         Resamples drawn (0 if no state could be resampled).
+    log_covariance : ndarray, shape (S, S)
+        Covariance of ln omega* between the states: the bootstrap's, plus for each systematic
+        variant the outer product of the shifts of ln omega* it makes (relative to the main
+        reference).  Shifts common to all states (the scale, a window that moves every state
+        alike) cancel in an exponent or a ratio, which is why fits across states use this
+        rather than the per-state errors.
     """
 
     labels: list
@@ -249,6 +255,7 @@ class OmegaStar:
     window_units: str
     scale: object
     n_bootstrap: int
+    log_covariance: np.ndarray = None
 
     def summary(self):
         rows = []
@@ -358,6 +365,7 @@ def omega_star(states, *, window=WINDOW, window_units="x", reference=None, scale
     ratio_err = np.full(s, np.nan)
     ratio = w_star / w_star[ref]
     drawn = 0
+    cov = np.zeros((s, s))
     if n_bootstrap and any(sp.resamplable for sp in spectra):
         rng = np.random.default_rng(seed)
         samples = np.empty((n_bootstrap, s))
@@ -368,6 +376,7 @@ def omega_star(states, *, window=WINDOW, window_units="x", reference=None, scale
             samples[t] = setup.fit(weights, ref, scale)[0]
         boot = samples.std(axis=0, ddof=1)
         ratio_err = (samples / samples[:, [ref]]).std(axis=0, ddof=1)
+        cov += np.atleast_2d(np.cov(np.log(samples), rowvar=False))
         drawn = n_bootstrap
     sys_err = np.full(s, np.nan)
     if systematic:
@@ -384,15 +393,24 @@ def omega_star(states, *, window=WINDOW, window_units="x", reference=None, scale
         if shifts:
             with np.errstate(all="ignore"):
                 sys_err = np.nanmax(np.array(shifts), axis=0) if np.any(np.isfinite(shifts)) else sys_err
+        # each variant a correlated shift of ln omega* (states it does not resolve unshifted):
+        # a window that moves every state alike moves no exponent
+        for v in variants:
+            if np.isfinite(v[ref]):
+                d = np.nan_to_num(np.log(v / v[ref]) - np.log(ratio))
+                cov += np.outer(d, d)
     error = np.sqrt(np.nan_to_num(boot) ** 2 + np.nan_to_num(sys_err) ** 2)
     fit_error = np.sqrt(np.nan_to_num(ratio_err * w_star[ref]) ** 2 + np.nan_to_num(sys_err) ** 2)
     none = np.isnan(boot) & np.isnan(sys_err)
     error[none] = fit_error[none] = np.nan
+    if not drawn and not systematic:
+        cov[:] = np.nan
     return OmegaStar(labels=[sp.label for sp in spectra], omega_star=w_star, error=error,
                      bootstrap=boot, systematic=sys_err, fit_error=fit_error,
                      curvature=width * w_star, ratio=ratio, ratio_error=ratio_err, offset=b,
                      modes_below=below, alternatives=alternatives, reference=ref,
-                     window=window, window_units=window_units, scale=scale, n_bootstrap=drawn)
+                     window=window, window_units=window_units, scale=scale, n_bootstrap=drawn,
+                     log_covariance=cov)
 
 
 def window_scan(states, overlaps=None, *, lower=WINDOW[0], reference=None, scale="crossover",

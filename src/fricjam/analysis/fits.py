@@ -89,12 +89,36 @@ def _arrays(x, y, yerr, what, params):
     return x, y, yerr
 
 
+def _whiten(sigma):
+    """The map M -> W M that makes residuals of unit variance: division by the errors
+    (``sigma`` of shape (n,)), or by the Cholesky factor of a covariance (shape (n, n): a
+    generalized least-squares fit of correlated data)."""
+    sigma = np.asarray(sigma, dtype=float)
+    if sigma.ndim == 1:
+        return lambda m: m / (sigma[:, None] if np.ndim(m) == 2 else sigma)
+    from scipy.linalg import cholesky, solve_triangular
+
+    scale = np.sqrt(np.diag(sigma))
+    if not (np.all(np.isfinite(sigma)) and np.all(scale > 0)):
+        raise ValueError("the covariance must be finite with a positive diagonal")
+    corr = sigma / np.outer(scale, scale)
+    try:
+        low = cholesky(corr, lower=True)
+    except np.linalg.LinAlgError:  # singular to rounding: the least regularization that works
+        low = cholesky(corr + 1e-9 * np.eye(len(corr)), lower=True)
+    return lambda m: solve_triangular(low, m / (scale[:, None] if np.ndim(m) == 2 else scale),
+                                      lower=True)
+
+
 def _straight_line(u, v, sigma, from_scatter):
-    """v = c0 + c1 u by weighted linear least squares: ``(coef, cov, chi2, dof)``; with
-    ``from_scatter`` (no errors given) the covariance is scaled by chi2 / dof."""
-    a = np.column_stack([np.ones_like(u), u]) / sigma[:, None]
-    coef, *_ = np.linalg.lstsq(a, v / sigma, rcond=None)
-    resid = (v - coef[0] - coef[1] * u) / sigma
+    """v = c0 + c1 u by weighted linear least squares: ``(coef, cov, chi2, dof)``; ``sigma`` the
+    errors of v, or their covariance (n, n); with ``from_scatter`` (no errors given) the
+    covariance is scaled by chi2 / dof."""
+    white = _whiten(sigma)
+    design = np.column_stack([np.ones_like(u), u])
+    a = white(design)
+    coef, *_ = np.linalg.lstsq(a, white(v), rcond=None)
+    resid = white(v - design @ coef)
     chi2 = float(resid @ resid)
     dof = len(u) - 2
     cov = np.linalg.inv(a.T @ a)
@@ -103,7 +127,18 @@ def _straight_line(u, v, sigma, from_scatter):
     return coef, cov, chi2, dof
 
 
-def fit_power_law(x, y, yerr=None):
+def _log_sigma(y, yerr, cov):
+    """The errors of ln y (``yerr / y``), or the covariance of ln y as given; ones without
+    either."""
+    if cov is not None:
+        cov = np.asarray(cov, dtype=float)
+        if cov.shape != (len(y), len(y)) or not np.allclose(cov, cov.T, rtol=1e-10, atol=0):
+            raise ValueError(f"cov must be a symmetric ({len(y)}, {len(y)}) covariance of ln y")
+        return cov
+    return np.ones_like(y) if yerr is None else yerr / y
+
+
+def fit_power_law(x, y, yerr=None, cov=None):
     """Fit ``y = A x^beta`` (x, y > 0) by weighted least squares in (ln x, ln y).
 
     Parameters
@@ -112,6 +147,9 @@ def fit_power_law(x, y, yerr=None):
         n >= 3 points.
     yerr : array_like, optional
         Standard errors of y.
+    cov : array_like, shape (n, n), optional
+        Instead of ``yerr``, the covariance of ln y (generalized least squares, for data whose
+        errors are correlated, such as the omega* of one collapse).
 
     Returns
     -------
@@ -121,8 +159,8 @@ def fit_power_law(x, y, yerr=None):
     if np.any(y <= 0):
         raise ValueError("a power-law fit needs x > 0 and y > 0 (logarithms are taken)")
     lx, ly = np.log(x), np.log(y)
-    sigma = np.ones_like(ly) if yerr is None else yerr / y
-    coef, cov, chi2, dof = _straight_line(lx, ly, sigma, yerr is None)
+    sigma = _log_sigma(y, yerr, cov)
+    coef, cov, chi2, dof = _straight_line(lx, ly, sigma, yerr is None and cov is None)
     prefactor = math.exp(coef[0])
     return PowerLaw(exponent=float(coef[1]), exponent_error=float(math.sqrt(cov[1, 1])),
                     prefactor=prefactor, prefactor_error=prefactor * float(math.sqrt(cov[0, 0])),
@@ -309,7 +347,7 @@ class CorrectedPowerLaw:
             "correction_error", "chi2")} | {"dof": self.dof, "n": self.n}
 
 
-def fit_corrected_power_law(x, y, yerr=None, c=None):
+def fit_corrected_power_law(x, y, yerr=None, c=None, cov=None):
     """Fit the leading power with one analytic correction, ``y = A x^s (1 + b c)``.
 
     Least squares in ln y, weighted by ``yerr / y`` (by the scatter without errors).  A
@@ -327,6 +365,8 @@ def fit_corrected_power_law(x, y, yerr=None, c=None):
         Standard errors of y.
     c : array_like, shape (n,), optional
         The correction variable at each point, >= 0 (default x).
+    cov : array_like, shape (n, n), optional
+        Instead of ``yerr``, the covariance of ln y.
 
     Returns
     -------
@@ -342,7 +382,8 @@ def fit_corrected_power_law(x, y, yerr=None, c=None):
         raise ValueError("the correction variable c must be finite, >= 0 and not all 0, one per "
                          "point")
     lx, ly = np.log(x), np.log(y)
-    sigma = np.ones_like(ly) if yerr is None else yerr / y
+    sigma = _log_sigma(y, yerr, cov)
+    white = _whiten(sigma)
     cmax = float(c.max())
 
     def profile(g):  # g = b max(c), in [-MAX_CORRECTION, MAX_CORRECTION]
@@ -365,10 +406,11 @@ def fit_corrected_power_law(x, y, yerr=None, c=None):
     g = float(best.x)
     chi2, coef = profile(g)
     b = g / cmax
-    jac = np.column_stack([np.ones_like(lx), lx, c / (1.0 + b * c)]) / sigma[:, None]
+    jac = white(np.column_stack([np.ones_like(lx), lx, c / (1.0 + b * c)]))
+    from_scatter = yerr is None and cov is None
     cov = np.linalg.inv(jac.T @ jac)
     dof = len(x) - 3
-    if yerr is None:
+    if from_scatter:
         cov = cov * chi2 / dof
     err = np.sqrt(np.diag(cov))
     prefactor = math.exp(coef[0])

@@ -40,7 +40,8 @@ FORCE_BINS = np.linspace(0.0, 6.0, 61)
 MOBILIZATION_BINS = np.append(np.linspace(0.0, 0.98, 50), 1.01)
 _OMEGA_COLUMNS = ["n", "mu", "pressure_target", "family", "omega_star", "error", "fit_error", "bootstrap",
                   "systematic", "systematic_estimated", "offset", "reference", "crossover",
-                  "half_plateau", "z", "delta_z", "n_packings", "spectrum"]
+                  "half_plateau", "z", "delta_z", "n_packings", "spectrum", "collapse",
+                  "collapse_index", "log_covariance"]
 
 
 @dataclass
@@ -282,7 +283,12 @@ def _collapse(table, n, spectra, keys, kinds, early):
                             "reference": pos == res.reference, "crossover": res.alternatives["crossover"][pos],
                             "half_plateau": res.alternatives["half_plateau"][pos],
                             "z": sub["z"].mean(), "delta_z": sub["delta_z"].mean(),
-                            "n_packings": len(sub), "spectrum": kinds[k]})
+                            "n_packings": len(sub), "spectrum": kinds[k],
+                            # the correlations between the states of one collapse, for fits
+                            # across them (fricjam.analysis.claims)
+                            "collapse": f"{n}/{'frictionless' if mu == '0' else 'frictional'}",
+                            "collapse_index": pos,
+                            "log_covariance": [float(v) for v in res.log_covariance[pos]]})
     return om_rows, left_out, values
 
 

@@ -38,8 +38,19 @@ from ..core.store import atomic_write, jsonable
 
 #: the built-in presets (``quick``: the README's main job; ``paper``: the seed paper's scale)
 PRESETS = {
-    "quick": {"name": "quick", "n": 512, "mu": [0, "0+", 0.1, 1, "inf"],
-              "pressure": [1e-5, 1e-4, 1e-3, 1e-2, 3e-2], "realizations": 8, "seed": 0},
+    # the README's main job, sized to answer in ~5 minutes on 2 cores: the frictional omega* and
+    # G/K claims (mu = 1 and inf reach Delta z ~ 0.05 at p = 1e-6), z_J at mu = 0 and inf, and
+    # the finite omega* of mu = 0+ over 3.5 decades; more realizations where the limit is taken.
+    # N = 1024: at N = 512 the lowest states of mu = inf have too few modes below omega* to be
+    # collapsed.  (An intermediate mu such as 0.1, whose spectra are far from the critical
+    # shape, widens the collapse's window systematics of every frictional state: the
+    # non-critical range is the paper preset's.)  Designs tried: benchmarks/README.md, "The quick
+    # preset".
+    "quick": {"name": "quick", "n": 1024, "mu": [0, "0+", 1, "inf"],
+              "pressure": [1e-6, 1e-5, 1e-4, 1e-3, 3e-3],
+              "realizations": {"1024": {"1e-06": 8, "1e-05": 6, "0.0001": 4, "0.001": 4,
+                                        "0.003": 4}},
+              "seed": 0},
     "paper": {"name": "paper", "n": 1000, "mu": [0, "0+", 0.01, 0.1, 0.3, 1, 10, "inf"],
               "pressure": [5e-6, 2e-5, 1e-4, 5e-4, 2e-3, 1e-2, 3e-2], "realizations": 20,
               "seed": 0},

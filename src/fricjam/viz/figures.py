@@ -103,7 +103,7 @@ def _by_state(table, col):
     return g.mean().reset_index(), g.sem().reset_index()
 
 
-def make_figures(results, out=None):
+def make_figures(results, out=None, formats=("png", "pdf")):
     """Write every figure of a collected study; returns the written paths.
 
     Parameters
@@ -112,6 +112,9 @@ def make_figures(results, out=None):
         A collected study (:func:`fricjam.studies.results.load_results`).
     out : path, optional
         Output directory (default ``<study>/figures``).
+    formats : sequence of str
+        File formats (the report embeds the PNGs only, and draws no PDF: half the drawing
+        time; ``fricjam figures`` writes both).
     """
     from ..core.store import atomic_write
     from ..studies.results import StudyResults, load_results
@@ -123,7 +126,7 @@ def make_figures(results, out=None):
     written = []
 
     def save(name, fig):
-        for ext in ("png", "pdf"):
+        for ext in formats:
             path = out / f"{name}.{ext}"
             with atomic_write(path) as tmp:
                 fig.savefig(tmp, format=ext)

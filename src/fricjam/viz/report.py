@@ -258,7 +258,7 @@ def write_report(results, path=None):
     res = results if isinstance(results, StudyResults) else load_results(results)
     path = Path(path) if path else res.root / "report.html"
     figs = res.root / "figures"
-    written = make_figures(res)  # always from the current collected results
+    written = make_figures(res, formats=("png",))  # always from the current collected results
     fits, t = res.fits, res.table
     drawn = {p.stem for p in written if p.suffix == ".png"}
     gallery = "".join(f"<figure>{_image(figs, n)}<figcaption>{_e(FIGURE_CAPTIONS[n])}</figcaption>"
