@@ -191,3 +191,22 @@ def test_bad_elasticity_input(frictional_packing):
         e.strain(np.eye(3))
     with pytest.raises(ValueError, match=r"\|eps_ab\| <= 0\.1"):
         e.strain(0.2 * np.eye(2))
+
+
+def test_g_is_the_average_over_shear_orientations_of_an_anisotropic_packing(frictional_packing):
+    """G is the pure-shear modulus averaged over the orientation theta of the shear axes,
+    G(theta) = v(theta) . C v(theta) with v = (cos 2theta, -cos 2theta, 2 sin 2theta) / 2 the
+    Voigt strain of unit pure shear, computed here from the tensor alone; the packing is
+    anisotropic (G_1 and G_2 differ by more than the tolerance), so G_xy alone would fail."""
+    from fricjam.analysis.elasticity import elastic_moduli
+
+    m = elastic_moduli(frictional_packing)
+    theta = np.linspace(0, np.pi / 2, 400, endpoint=False)
+    v = 0.5 * np.stack([np.cos(2 * theta), -np.cos(2 * theta), 2 * np.sin(2 * theta)])
+    g_theta = np.einsum("it,ij,jt->t", v, m.tensor, v)
+    assert g_theta[0] == pytest.approx(m.shear_2, rel=1e-12)  # shear along the axes
+    assert g_theta[200] == pytest.approx(m.shear_1, rel=1e-12)  # at 45 degrees: eps_xy
+    assert abs(m.shear_1 - m.shear_2) > 0.05 * abs(m.shear)
+    assert m.shear == pytest.approx(g_theta.mean(), rel=1e-12)
+    assert m.energy_shear == pytest.approx(np.einsum("it,ij,jt->t", v, m.energy_tensor, v).mean(),
+                                           rel=1e-12)

@@ -541,3 +541,32 @@ def test_recipe_fricjam_5_numbers_a_large_start_in_spatial_order():
     assert pk.converged and pk.n == 64 and not np.array_equal(pk.radii, pk4.radii)
     assert np.allclose(np.sort(pk.radii), np.sort(pk4.radii), rtol=1e-14, atol=0)
     check_criteria(pk)
+
+
+def test_residuals_of_a_hand_built_state():
+    """The convergence measures computed by hand on a state built for them: four grains all in
+    contact with each other (K4: three contacts each, so no rattler by either rule), normal
+    forces 1 ... 6.  The force residual is the largest net force over the *mean* force-bearing
+    f_n (3.5), not over the largest (6); the torque residual is over <f_n> <R>; the kinetic
+    measure is the kinetic energy per grain over <f_n> <delta>."""
+    from types import SimpleNamespace
+
+    pairs = np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]])
+    contacts = SimpleNamespace(pairs=pairs, f_n=np.arange(1.0, 7.0),
+                               overlap=np.array([0.01, 0.02, 0.03, 0.01, 0.02, 0.03]))
+    engine = SimpleNamespace(
+        n=4, radii=np.array([0.4, 0.5, 0.6, 0.5]), pressure=1.01e-3,
+        force=np.array([[3.0, 4.0], [0.0, 1.0], [0.0, 0.0], [1.0, 0.0]]),
+        torque=np.array([0.0, -2.0, 0.5, 0.0]), masses=np.array([1.0, 2.0, 1.0, 1.0]),
+        vel=np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0], [0.0, 0.0]]),
+        inertia=np.array([0.1, 0.1, 0.1, 0.1]), omega=np.array([0.0, 0.0, 2.0, 0.0]),
+        contacts=lambda: contacts)
+    res = residuals(engine, 1e-3, frictional=True)
+    assert res["rattlers"] == 0
+    assert res["force_residual"] == pytest.approx(5.0 / 3.5, rel=1e-14)
+    assert res["torque_residual"] == pytest.approx(2.0 / (3.5 * 0.5), rel=1e-14)
+    kinetic = 0.5 * (1.0 + 2.0 + 0.1 * 4.0)  # sum m v^2 / 2 + I w^2 / 2
+    assert res["kinetic"] == pytest.approx(kinetic / 4 / (3.5 * 0.02), rel=1e-14)
+    assert res["pressure_error"] == pytest.approx(0.01, rel=1e-10)
+    assert res["network"] == frozenset(int(i * 4 + j) for i, j in pairs)
+    assert residuals(engine, 1e-3, frictional=False)["torque_residual"] == 0.0

@@ -238,3 +238,31 @@ def test_same_matrix_same_bits(matrix):
     assert k1.moments.tobytes() == k2.moments.tobytes() and k1.bounds == k2.bounds
     assert s1.eigenvalues.tobytes() == s2.eigenvalues.tobytes()
     assert l1.eigenvalues.tobytes() == l2.eigenvalues.tobytes()
+
+
+def test_the_jackson_kernel_gives_a_positive_line_of_the_predicted_width():
+    """The Jackson kernel itself, on the moments of a single eigenvalue (mu_n = T_n(x0)): the
+    density it gives is non-negative everywhere (the kernel's defining property: Weisse et al.,
+    RMP 78, 275 (2006), sec. II.C.3), integrates to one, and the line is centred on the
+    eigenvalue with a width in the Chebyshev angle of pi / (M + 1) (the kernel's resolution, to
+    10 %); g_0 = 1 and the g_n fall from 1 to 0."""
+    from fricjam.analysis.dynamical import N_TRANSLATIONS
+
+    m, n_dof = 512, 1000
+    theta0 = 1.1  # the eigenvalue's Chebyshev angle: lambda0 = b + a cos(theta0)
+    moments = np.repeat(np.cos(np.arange(m) * theta0)[None, :], 2, axis=0)
+    ks = KPMSpectrum(moments, (0.0, 4.0), n_dof)
+    g = ks.kernel()
+    assert g[0] == pytest.approx(1.0, abs=1e-12) and np.all(np.diff(g) < 0) and 0 <= g[-1] < 1e-4
+    theta = np.linspace(1e-4, math.pi - 1e-4, 20001)
+    omega = np.sqrt(2.0 + 2.0 * np.cos(theta))  # lambda = b + a cos theta, a = b = 2
+    d = ks.density(omega) * (n_dof - N_TRANSLATIONS) / n_dof  # per eigenvalue
+    assert d.min() >= -1e-9 * d.max()
+    # the line in theta: rho(theta) = D(omega) |d omega / d theta|
+    rho = d * np.abs(np.gradient(omega, theta))
+    weight = np.trapezoid(rho, theta)
+    assert weight == pytest.approx(1.0, abs=1e-3)
+    centre = np.trapezoid(rho * theta, theta) / weight
+    width = math.sqrt(np.trapezoid(rho * (theta - centre) ** 2, theta) / weight)
+    assert centre == pytest.approx(theta0, abs=1e-3)
+    assert width == pytest.approx(math.pi / (m + 1), rel=0.1)
