@@ -2,6 +2,8 @@
 not power laws (issues 13 and 27)."""
 
 
+import math
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -358,3 +360,62 @@ def test_omega_star_at_mu_0_plus_stays_finite_or_does_not():
     narrow = finite_limit(frictionless_states(rng, lambda x: 0.4, lambda x: 0.6,
                                               np.geomspace(1e-4, 1e-3, 3), mu="0+"))
     assert narrow["verdict"] == "not resolved" and "decades" in narrow["reason"]
+
+
+def test_omega_star_fits_use_the_collapse_covariance():
+    """A shift common to every state of a collapse (the reference's scale, a window that moves
+    all alike) cancels in an exponent and in a ratio: the generalized least-squares exponent and
+    its error equal those of the fit without the common part, and the mu = 0+ ratio's error is
+    that of the uncorrelated part alone."""
+    from fricjam.analysis.fits import fit_power_law
+
+    rng = np.random.default_rng(12)
+    x = np.geomspace(0.05, 0.5, 6)
+    y = x * np.exp(0.01 * rng.standard_normal(6))
+    own = np.diag(np.full(6, 1e-4))
+    common = np.full((6, 6), 0.04)  # a 20 % scale noise shared by all states
+    a, b = fit_power_law(x, y, cov=own), fit_power_law(x, y, cov=own + common)
+    assert b.exponent == pytest.approx(a.exponent, rel=1e-9)
+    assert b.exponent_error == pytest.approx(a.exponent_error, rel=1e-6)
+    assert b.prefactor_error > 10 * a.prefactor_error
+    # the finite-limit ratio of mu = 0+: r = 0.55 with 20 % errors per state, but 19.9 % of
+    # them common to both: resolved as consistent; without the covariance, not resolved
+    p = np.geomspace(1e-6, 1e-3, 4)
+    states = frictionless_states(rng, lambda x: 0.4, lambda x: 0.55 if x < 1e-5 else 1.0, p, mu="0+")
+    cov = np.full((4, 4), 0.199 ** 2) + np.diag(np.full(4, 0.2**2 - 0.199**2))
+    for k, s in enumerate(states):
+        s["omega_star_err"] = 0.2 * s["omega_star"]
+        loose = finite_limit(states)
+        s["omega_star_cov"] = ("1024/frictional", k, cov[k])
+    assert loose["verdict"] == "not resolved" and loose["ratio_error"] > 0.1
+    tight = finite_limit(states)
+    assert tight["ratio"] == pytest.approx(0.55)
+    assert tight["ratio_error"] == pytest.approx(0.55 * math.sqrt(2 * (0.2**2 - 0.199**2)), rel=1e-9)
+    assert tight["verdict"] == "consistent"
+
+
+def test_a_finite_limit_within_two_sigma_of_the_threshold_is_not_resolved():
+    rng = np.random.default_rng(13)
+    p = np.geomspace(1e-6, 1e-3, 4)
+    states = frictionless_states(rng, lambda x: 0.4, lambda x: 0.53 if x < 1e-5 else 1.0, p, mu="0+")
+    res = finite_limit(states)  # 3 % errors: r = 0.53 +- 0.022, 1.3 sigma above 1/2
+    assert res["ratio"] == pytest.approx(0.53) and res["verdict"] == "not resolved", res["reason"]
+
+
+def test_the_collapse_test_is_an_f_test_where_the_curve_misfits():
+    """Errors claimed three times smaller than the scatter: the chi^2 test would call one family
+    split in two different; the F test, which measures the families' difference against the
+    curve's own misfit, calls it the same."""
+    rng = np.random.default_rng(14)
+    dz = np.geomspace(0.04, 0.5, 16)
+    p = np.geomspace(1e-7, 1e-3, 16)
+    t = synthetic_table(rng, dz, lambda x: 0.3 * x, 3 + dz, p, noise=0.05, dz_noise=False, reals=4)
+    states = state_table(t, None)
+    for s in states:  # scatter the means by 6 %, claim 2 %
+        s["G/K"] *= 1 + 0.06 * rng.standard_normal()
+        s["G/K_err"] = 0.02 * s["G/K"]
+    for s in states[::2]:
+        s["mu"] = "inf"
+    res = collapse_test(states)
+    assert res["chi2_per_family"] / res["dof"] > 3
+    assert res["verdict"] == "consistent", res["reason"]
