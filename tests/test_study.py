@@ -17,8 +17,7 @@ from fricjam.studies.executors import LocalExecutor
 from fricjam.studies.study import load_study, run_study, status
 from fricjam.viz.figures import FIGURES
 
-TINY = {"name": "tiny", "n": 64, "mu": [0, "0+", 1], "pressure": [1e-3, 1e-2], "realizations": 2,
-        "seed": 1}
+from conftest import TINY
 VOLATILE = ("runtime", "runtime_packing", "runtime_spectra", "wall_packing")  # wall-clock columns: the only ones allowed to differ
 
 
@@ -32,11 +31,8 @@ def rows(root):
 
 
 @pytest.fixture(scope="module")
-def tiny(tmp_path_factory):
-    root = tmp_path_factory.mktemp("tiny")
-    ran = run_study(load_study(TINY), root, LocalExecutor(2), progress=False)
-    assert ran == 12
-    return root
+def tiny(tiny_study):
+    return tiny_study
 
 
 def test_tiny_study_end_to_end(tiny, capsys):

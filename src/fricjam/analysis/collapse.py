@@ -604,7 +604,16 @@ def collapse_spectra(packing, *matrix, method="auto", dense_max_dof=None, cut_fa
 
     Parameters
     ----------
-    As :func:`collapse_modes`.
+    packing : Packing
+    *matrix, options, **keywords
+        The matrix and its network, as for :func:`collapse_modes`.
+    method : {"auto", "kpm", "dense"}
+    dense_max_dof : int, optional
+        Largest matrix solved densely (default :data:`fricjam.analysis.modes.AUTO_DENSE_MAX_DOF`).
+    cut_factor : float
+        The exact check reaches ``cut_factor`` times the KPM estimate of omega*.
+    source : str, optional
+        Where the packing came from (recorded in ``meta``).
 
     Returns
     -------

@@ -64,6 +64,9 @@ PRESETS = {
                 "pressure": [1e-7, 1e-6, 1e-5, 1e-4, 1e-3],
                 "realizations": {"256": 16, "1024": 8, "4096": 4}, "seed": 0},
 }
+#: the claims the quick preset is sized to resolve (tests/test_quick.py checks it does)
+QUICK_ANSWERS = ("omega_star_vs_delta_z", "G/K_vs_delta_z", "z_J_frictionless", "z_J_largest_mu",
+                 "omega_star_0+")
 _TOP = {"name", "n", "mu", "pressure", "realizations", "seed", "law", "protocol", "tolerances",
         "analysis"}
 _ANALYSIS = {"variant": "leiden", "mobilized": "stick", "method": "auto"}

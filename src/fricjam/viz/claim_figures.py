@@ -54,6 +54,22 @@ def _panels():
 def _legend(ax):
     if ax.get_legend_handles_labels()[0]:
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+    _log_ticks(ax)
+
+
+def _log_ticks(ax):
+    """Readable log axes over a decade or two: ticks at 1, 2 and 5 times the powers of ten,
+    labelled as plain numbers, no labels on the minor ticks (which would overlap)."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    for axis, scale in ((ax.xaxis, ax.get_xscale()), (ax.yaxis, ax.get_yscale())):
+        if scale != "log":
+            continue
+        lo, hi = sorted(abs(v) for v in (ax.get_xlim() if axis is ax.xaxis else ax.get_ylim()))
+        if lo > 0 and hi / lo < 300:
+            axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+            axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+            axis.set_minor_formatter(NullFormatter())
 
 
 def _states_by_mu(answer):

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.claims import STATEMENTS
-from .claim_figures import SHARED, claim_figure, figure_name, finite_size, n_delta_z
+from .claim_figures import SHARED, _log_ticks, claim_figure, figure_name, finite_size, n_delta_z
 
 #: the package's matplotlib style
 STYLE = {
@@ -91,10 +91,11 @@ def _power(ax, fit, x, **kw):
 
 
 def _legend(ax, **kw):
-    """The legend outside the axes, so that it never covers data."""
+    """The legend outside the axes, so that it never covers data; readable log ticks."""
     if ax.get_legend_handles_labels()[0]:
         ax.legend(**{"loc": "upper left", "bbox_to_anchor": (1.02, 1.0), "borderaxespad": 0.0,
                      **kw})
+    _log_ticks(ax)
 
 
 def _by_state(table, col):

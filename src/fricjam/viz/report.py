@@ -75,7 +75,9 @@ def _reason_counts(rows):
     """States left out: a count per reason (state labels and numbers folded) and the details."""
     if not rows:
         return "<p>States left out: none.</p>"
-    def kind(r):
+    def kind(r):  # a collapse's reason names its state and numbers: fold them
+        if "state '" not in r["reason"]:
+            return r["reason"]
         text = re.sub(r"state '[^']*': ", "", r["reason"])
         return re.sub(r"\d[\d.e+-]*", "#", text)
 
