@@ -7,6 +7,9 @@ nav:
   - Home: index.md
   - Tour: tour.md
   - Physics: physics.md
+  - Results: results.md
+  - Command line: cli.md
+  - Upgrading: upgrading.md
   - Package layout: layout.md
   - API:
       - fricjam: api/fricjam.md

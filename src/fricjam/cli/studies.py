@@ -57,6 +57,10 @@ def cmd_fit(args):
 
     res = load_results(args.root)
     fits = fit_claims(res.table, res.omega_star, args.delta_z_max, args.p_min, args.p_max)
+    # what the collection found beside the fits: the states the omega* collapse could not
+    # resolve, and the KPM omega* against the exact one where both were computed
+    fits["left_out"] = res.fits.get("left_out", [])
+    fits["kpm_check"] = res.fits.get("kpm_check", [])
     if args.json:
         # strict JSON: a number that could not be computed is null
         json.dump(jsonable(fits, nonfinite="null"), sys.stdout, indent=1, allow_nan=False)

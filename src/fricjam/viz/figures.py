@@ -243,8 +243,8 @@ def _by_pressure(res, ax, styles=True):
     if styles:
         handles = [Line2D([], [], color="0.3", ls=_STYLES[k % len(_STYLES)], label=f"mu = {mu}")
                    for k, mu in enumerate(mus)]
-        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.25, 1.0),
-                  borderaxespad=0.0)
+        ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.16),
+                  ncol=min(len(handles), 4), borderaxespad=0.0)
     return (lambda p: cmap(norm(p))), (lambda mu: _STYLES[mus.index(mu) % len(_STYLES)])
 
 
