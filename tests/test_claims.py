@@ -419,3 +419,30 @@ def test_the_collapse_test_is_an_f_test_where_the_curve_misfits():
     res = collapse_test(states)
     assert res["chi2_per_family"] / res["dof"] > 3
     assert res["verdict"] == "consistent", res["reason"]
+
+
+def test_every_claim_per_system_size_with_its_trend_in_n():
+    """Two sizes whose G/K exponents differ (0.8 at N = 256, 1 at N = 1024): each is answered on
+    its own states, the headline on the largest, and the trend in ln N is called rising; the
+    finite-size figures are drawn from the answers alone."""
+    from types import SimpleNamespace
+
+    from fricjam.viz.claim_figures import finite_size, n_delta_z
+
+    rng = np.random.default_rng(15)
+    small = synthetic_table(rng, DZ, lambda x: x**0.8, 3 + DZ, PS, n=256, noise=0.05)
+    large = synthetic_table(rng, DZ, lambda x: x, 3 + DZ, PS, n=1024, noise=0.05)
+    fits = fit_claims(pd.concat([small, large]), pd.DataFrame())
+    assert fits["n_system"] == 1024 and set(fits["by_n"]) == {"256", "1024"}
+    assert fits["G/K_vs_delta_z"]["exponent"] == fits["by_n"]["1024"]["G/K_vs_delta_z"]["exponent"]
+    s256 = fits["by_n"]["256"]["G/K_vs_delta_z"]
+    assert abs(s256["exponent"] - 0.8) < 2.5 * s256["exponent_error"]
+    trend = fits["finite_size"]["G/K_vs_delta_z"]
+    assert [r["n"] for r in trend["sizes"]] == [256, 1024]
+    assert trend["trend"] == "rising" and trend["slope_ln_n"] > 0
+    assert trend["slope_ln_n"] == pytest.approx(
+        (trend["sizes"][1]["exponent"] - trend["sizes"][0]["exponent"]) / np.log(4))
+    res = SimpleNamespace(fits=fits, study={"mu": ["1"]})
+    assert finite_size(res) is not None and n_delta_z(res) is not None
+    one = SimpleNamespace(fits=fit_claims(large, pd.DataFrame()), study={"mu": ["1"]})
+    assert "by_n" not in one.fits and finite_size(one) is None and n_delta_z(one) is None

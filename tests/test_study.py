@@ -224,6 +224,8 @@ def test_bad_study_files_are_rejected_before_work(tmp_path, capsys, change, need
 
 def test_presets_are_valid():
     quick, paper = load_study("quick"), load_study("paper")
+    for name in ("scaling", "scaling-cluster"):
+        assert load_study(name).sizes[-1] in (4096, 16384)
     assert len(quick.tasks()) == 104 and quick.n == 1024 and quick.count(1024, 1e-6) == 8
     assert paper.n == 1000 and paper.realizations == 20 and "0+" in paper.mu and "inf" in paper.mu
     assert len({t.id for t in paper.tasks()}) == len(paper.tasks())

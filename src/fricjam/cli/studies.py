@@ -8,10 +8,11 @@ from pathlib import Path
 
 def cmd_study_run(args):
     from ..studies.executors import DaskExecutor, LocalExecutor
-    from ..studies.study import load_study, run_study
+    from ..studies.study import PRESETS, load_study, run_study
 
     if (args.config is None) == (args.preset is None):
-        raise ValueError("give a study file or --preset (quick, paper), not both or neither")
+        raise ValueError(f"give a study file or --preset ({', '.join(PRESETS)}), not both or "
+                         "neither")
     study = load_study(args.config or args.preset)
     root = Path(args.out or study.name)
     executor = DaskExecutor(args.scheduler) if args.scheduler else LocalExecutor(args.workers)

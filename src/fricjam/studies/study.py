@@ -59,10 +59,18 @@ PRESETS = {
     # "auto" (fricjam.analysis.collapse.collapse_modes): dense up to N ~ 2000; above it omega*
     # from the KPM integrated DOS, with the exact modes below 5 omega* by slicing beside it (the
     # check of the KPM omega*).  Measured whole on 2 cores: benchmarks/README.md, "The scaling
-    # preset"; the larger run (8 at N = 4096, and 16384) is SCALING_CLUSTER.
+    # preset"; the larger run (8 at N = 4096, and 16384) is the "scaling-cluster" preset.
     "scaling": {"name": "scaling", "n": [256, 1024, 4096], "mu": [0, "0+", 1, "inf"],
                 "pressure": [1e-7, 1e-6, 1e-5, 1e-4, 1e-3],
                 "realizations": {"256": 16, "1024": 8, "4096": 4}, "seed": 0},
+    # the larger run of the scaling study, for a cluster (--scheduler): 8 realizations at
+    # N = 4096 and 4 at N = 16384, whose spectra are KPM alone (above the exact check's 15 000
+    # dof); some 40 core-hours, estimated from the scaling preset (benchmarks/README.md), most
+    # of them the N = 16384 preparations at p <= 1e-6
+    "scaling-cluster": {"name": "scaling-cluster", "n": [256, 1024, 4096, 16384],
+                        "mu": [0, "0+", 1, "inf"], "pressure": [1e-7, 1e-6, 1e-5, 1e-4, 1e-3],
+                        "realizations": {"256": 16, "1024": 8, "4096": 8, "16384": 4},
+                        "seed": 0},
 }
 #: the claims the quick preset is sized to resolve (tests/test_quick.py checks it does)
 QUICK_ANSWERS = ("omega_star_vs_delta_z", "G/K_vs_delta_z", "z_J_frictionless", "z_J_largest_mu",

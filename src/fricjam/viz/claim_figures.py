@@ -272,7 +272,8 @@ def claim_figure(res, key):
 def finite_size(res):
     """The asymptotic exponent of each power-law claim against N (None with one N)."""
     trends = res.fits.get("finite_size")
-    if not trends:
+    if not trends or not any(r["exponent"] is not None for t in trends.values()
+                             for r in t["sizes"]):
         return None
     from matplotlib.figure import Figure
     from matplotlib.ticker import NullFormatter
@@ -302,11 +303,11 @@ def n_delta_z(res):
     """y / x^claimed of the Delta z claims against N Delta z, one marker per N (None with one
     N)."""
     by_n = res.fits.get("by_n")
-    if not by_n:
+    keys = [c.key for c in CLAIMS if c.x.startswith("delta_z")]
+    if not by_n or not any(f[k].get("ratio") for f in by_n.values() for k in keys):
         return None
     from matplotlib.figure import Figure
 
-    keys = [c.key for c in CLAIMS if c.x.startswith("delta_z")]
     fig = Figure(figsize=(4.3 * len(keys) + 1.5, 3.3), layout="constrained")
     axes = fig.subplots(1, len(keys))
     markers = "os^Dv<>"
