@@ -324,3 +324,39 @@ def _thread_env(task, root):
     import os
 
     return os.environ.get("NUMBA_NUM_THREADS"), os.environ.get("OMP_NUM_THREADS")
+
+
+class _InProcess:
+    """Tasks run one after another in this process (so that a monkeypatch reaches them)."""
+
+    workers = 1
+
+    def map(self, fn, tasks, root):
+        for t in tasks:
+            yield fn(t, str(root))
+
+
+def test_above_the_dense_limit_omega_star_is_kpm_with_the_exact_check(tmp_path, monkeypatch):
+    """With the dense limit lowered below the packings' size, a study's spectra are KPM with the
+    sliced exact modes beside them; the omega* collapse is of the KPM spectra, and the same
+    collapse of the exact ones, against the same reference state at its omega*, agrees with it
+    (N = 512: four packings put enough exact modes below the window of the lower state)."""
+    import fricjam.analysis.modes as modes
+    from fricjam.io.hdf5 import load_modes
+    from fricjam.studies.results import collect
+
+    monkeypatch.setattr(modes, "AUTO_DENSE_MAX_DOF", 100)
+    study = load_study({"name": "kpm", "n": 512, "mu": [1], "pressure": [1e-3, 3e-3],
+                        "realizations": 4, "seed": 2})
+    assert run_study(study, tmp_path, _InProcess(), progress=False) == 8
+    res = collect(tmp_path)
+    assert set(res.table["method"]) == {"kpm+slice"}
+    spectra = load_modes(next(tmp_path.glob("tasks/*/modes.h5")))
+    assert [m.method for m in spectra] == ["kpm", "slice"]
+    assert spectra[0].meta["moment_choice"]["rounds"][0]["moments"] == 1024
+    assert set(res.omega_star["spectrum"]) == {"kpm"} and len(res.omega_star) == 2
+    check = res.fits["kpm_check"]
+    assert len(check) == 1  # the state that is not the reference
+    for r in check:
+        assert abs(r["difference_sigmas"]) < 3, r
+        assert abs(r["kpm"] / r["exact"] - 1) < 0.1, r

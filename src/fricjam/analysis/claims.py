@@ -68,7 +68,9 @@ within :data:`SIGMAS` = 2 standard errors of the claim, ``inconsistent`` otherwi
 * ``K/p^(1/3)`` levels off: ``K / p^(1/3) = K0 + c p^(1/3)`` (the leading Hertz scaling with its
   first correction in Delta z ~ p^(1/3)), linear least squares.  ``consistent`` if K0 > 0 at
   :data:`LEVEL_SIGMAS` = 5 sigma and K / p^(1/3) at the lowest pressure is within
-  :data:`LEVEL_TOLERANCE` = 5 % of K0.  The pure power of p is the comparison row.
+  :data:`LEVEL_TOLERANCE` = 5 % of K0; ``inconsistent`` if K0 <= 0 at 2 sigma or the lowest
+  pressure is further from a resolved K0; ``not resolved`` in between.  The pure power of p is
+  the comparison row.
 * ``omega_star_0+`` stays finite as p -> 0 (paper Figs. 1c, 3c: Delta z -> 1 at mu = 0+): the
   ratio r = omega*(lowest p) / omega*(highest p) over at least :data:`FINITE_DECADES` = 2 decades
   of p.  Critical scaling (omega* ~ Delta z ~ p^(1/3)) gives r = 100^(-1/3) = 0.22 over two
@@ -78,7 +80,7 @@ within :data:`SIGMAS` = 2 standard errors of the claim, ``inconsistent`` otherwi
 * ``G/K_collapse``: G/K depends on Delta z alone, not on mu.  One smooth curve for all
   frictional families (ln G/K quadratic in ln Delta z) against the same curve with a free
   amplitude per family; the chi^2 difference has F - 1 degrees of freedom for F families (an F
-  test where the curve's own chi^2 / dof exceeds 1).  ``consistent`` (one curve) if its p-value
+  test against the per-family fit's chi^2 / dof where that exceeds 1).  ``consistent`` (one curve) if its p-value
   is at least 0.0455 (2 sigma), ``inconsistent`` below; ``not resolved`` with fewer than two
   families that overlap in Delta z, or too few states for both fits.
 * ``z`` per mu, three forms on p <= 1e-3: z_J free with beta = 1/3; z_J and beta free; and, at
@@ -88,9 +90,12 @@ within :data:`SIGMAS` = 2 standard errors of the claim, ``inconsistent`` otherwi
   (z_J with beta = 1/3 at the largest mu against 3); per frictional mu, beta free against 1/3.
 
 **Weights** are the spread over realizations: per state, a bootstrap over its packings of the
-mean (z, Delta z, G/K, K/p^(1/3)), and for omega* the collapse's bootstrap over packings with its
-window systematics (``fit_error``, without the scale noise common to all states).  The errors of
-x (Delta z is a mean over realizations too) enter by the effective-variance method.  Every state
+mean (z, Delta z, G/K, K/p^(1/3)).  omega* is fitted by generalized least squares with the
+collapse's covariance of ln omega* between its states (its bootstrap over packings and its window
+systematics, :attr:`fricjam.analysis.collapse.OmegaStar.log_covariance`), in which the scale
+noise common to all states cancels; without it (one packing per state) each state is weighted by
+its ``fit_error``.  The errors of x (Delta z is a mean over realizations too) enter by the
+effective-variance method, at the local slope of the form being fitted.  Every state
 of a family outside the window or not usable (not converged, floppy, omega* not resolved or its
 systematic error not estimated) is listed with the reason.
 
@@ -395,6 +400,8 @@ def log_covariance(points):
         return None
     idx = [c[1] for c in cs]
     cov = np.array([[c[2][j] for j in idx] for c in cs])
+    if not np.all(np.isfinite(cov)):
+        return None
     return 0.5 * (cov + cov.T)
 
 
@@ -435,11 +442,11 @@ def evaluate(claim, states, window=None, n=None):
            "form": f"y = a x^s (1 + b x^{claim.correction:.3g})",
            "states": [{**_label(u[0]), "x": u[1], "y": u[2], "error": u[3], "x_error": u[4]}
                       for u in inside]}
-    corrected = _corrected_summary(inside, claim)
+    corrected, weights = _corrected_summary(inside, claim)
     res.update(corrected)
     res["pure"] = _power_summary(inside, claim.expected, claim.y)
     res["full_range"] = _power_summary(usable, claim.expected, claim.y)
-    res["model_comparison"] = model_comparison(res["pure"], corrected)
+    res["model_comparison"] = model_comparison(inside, res["pure"], corrected, weights)
     res["local_slopes"] = family_slopes(inside, claim.y)
     res["slope_trend"] = slope_trend(res["local_slopes"], claim.correction, claim.expected)
     res["ratio"] = [{**_label(u[0]), "x": u[1], "ratio": u[2] / u[1] ** claim.expected,
@@ -452,28 +459,35 @@ def _widened(points, slope):
     return [q[2] * math.hypot(q[3] / q[2], slope(q[1]) * q[4] / q[1]) for q in points]
 
 
+def _refit(fit, slope, points, quantity):
+    """A fit refitted twice with the x errors added at its own local slope (effective
+    variance): ``fit(yerr, cov)`` makes a fit, ``slope(fit)`` its local slope as a function of x.
+    omega* of one collapse keeps its covariance.  Returns the fit and its last weights
+    ``(yerr, cov)``."""
+    f = fit([p[3] for p in points], None)
+    for _ in range(2):
+        cov = _fit_cov(points, quantity, slope(f))
+        weights = (None, cov) if cov is not None else (_widened(points, slope(f)), None)
+        f = fit(*weights)
+    return f, weights
+
+
 def _power_summary(points, expected, quantity=None):
     """The pure power law ``y = a x^s`` of (state, x, y, y error, x error) points, with the
-    verdict (its exponent error scaled by the PDG factor).  The errors of x (Delta z is a mean
-    over realizations too) enter by the effective-variance method: the relative error of y is
-    widened by s * (x error / x), s from a first fit.  omega* of one collapse (``quantity``
-    "omega_star") is fitted with its covariance between states (generalized least squares)."""
+    verdict (its exponent error scaled by the PDG factor); omega* of one collapse (``quantity``
+    "omega_star") by generalized least squares with its covariance."""
     out = {"exponent": None, "exponent_error": None, "prefactor": None, "prefactor_error": None,
            "chi2": None, "dof": None, "n": len(points), "form": "y = a x^s"}
     if len(points) >= 2:
         try:
             x, y = [p[1] for p in points], [p[2] for p in points]
-            fit = fits.fit_power_law(x, y, [p[3] for p in points])
-            for _ in range(2):
-                slope = (lambda _, s=fit.exponent: s)
-                cov = _fit_cov(points, quantity, slope)
-                fit = fits.fit_power_law(x, y, None if cov is not None else
-                                         _widened(points, slope), cov=cov)
+            fit, _ = _refit(lambda e, cov: fits.fit_power_law(x, y, e, cov=cov),
+                            lambda f: (lambda _: f.exponent), points, quantity)
             out.update(exponent=fit.exponent,
                        exponent_error=scaled_error(fit.exponent_error, fit.chi2, fit.dof),
                        prefactor=fit.prefactor, prefactor_error=fit.prefactor_error,
                        chi2=fit.chi2, dof=fit.dof)
-        except (ValueError, RuntimeError) as e:
+        except (ValueError, RuntimeError, np.linalg.LinAlgError) as e:
             out["error"] = str(e)
     out["verdict"], out["reason"] = judge(out["exponent"], out["exponent_error"], expected,
                                           out["n"], MIN_STATES, MAX_EXPONENT_ERROR)
@@ -481,43 +495,51 @@ def _power_summary(points, expected, quantity=None):
 
 
 def _corrected_summary(points, claim):
-    """The asymptotic fit ``y = a x^s (1 + b x^q)`` with its verdict (module docstring)."""
+    """The asymptotic fit ``y = a x^s (1 + b x^q)`` with its verdict (module docstring), and the
+    weights it was fitted with (None where it was not)."""
     out = {"exponent": None, "exponent_error": None, "prefactor": None, "correction": None,
            "correction_error": None, "chi2": None, "dof": None, "n": len(points)}
-    q = claim.correction
+    q, weights = claim.correction, None
     if len(points) >= MIN_STATES_CORRECTED:
         try:
             x, y = [p[1] for p in points], [p[2] for p in points]
             c = np.asarray(x, dtype=float) ** q
-            fit = fits.fit_corrected_power_law(x, y, [p[3] for p in points], c)
-            for _ in range(2):
-                slope = (lambda xx, f=fit: float(f.local_slope(xx**q, q)))
-                cov = _fit_cov(points, claim.y, slope)
-                fit = fits.fit_corrected_power_law(
-                    x, y, None if cov is not None else _widened(points, slope), c, cov=cov)
+            fit, weights = _refit(
+                lambda e, cov: fits.fit_corrected_power_law(x, y, e, c, cov=cov),
+                lambda f: (lambda xx: float(f.local_slope(xx, q))), points, claim.y)
             out.update(exponent=fit.exponent,
                        exponent_error=scaled_error(fit.exponent_error, fit.chi2, fit.dof),
                        prefactor=fit.prefactor, correction=fit.correction,
                        correction_error=fit.correction_error, chi2=fit.chi2, dof=fit.dof)
         except (ValueError, RuntimeError, np.linalg.LinAlgError) as e:
             out["error"] = str(e)
+            weights = None
     out["verdict"], out["reason"] = judge(out["exponent"], out["exponent_error"], claim.expected,
                                           out["n"], MIN_STATES_CORRECTED, MAX_EXPONENT_ERROR)
     if "error" in out and out["n"] >= MIN_STATES_CORRECTED:
         out["reason"] = f"the corrected fit failed: {out['error']}"
-    return out
+    return out, weights
 
 
-def model_comparison(pure, corrected):
-    """AICc of the pure and the corrected power law on the same states, and which is preferred."""
+def model_comparison(points, pure, corrected, weights):
+    """AICc of the pure and the corrected power law on the same states, under one error model
+    (the corrected fit's last weights, which carry the x errors at its own slope), and which
+    form is preferred."""
     n = pure["n"]
-    a = fits.aicc(pure["chi2"], 2, n) if pure.get("chi2") is not None else math.inf
+    chi_pure = pure.get("chi2")
+    if weights is not None and chi_pure is not None:
+        try:  # the pure law's chi^2 under the corrected fit's weights
+            chi_pure = fits.fit_power_law([p[1] for p in points], [p[2] for p in points],
+                                          weights[0], cov=weights[1]).chi2
+        except (ValueError, np.linalg.LinAlgError):
+            chi_pure = None
+    a = fits.aicc(chi_pure, 2, n) if chi_pure is not None else math.inf
     b = fits.aicc(corrected["chi2"], 3, n) if corrected.get("chi2") is not None else math.inf
     out = {"aicc_pure": _finite(a), "aicc_corrected": _finite(b), "delta_aicc": None,
            "delta_chi2": None, "prefers": "not comparable"}
     if math.isfinite(a) and math.isfinite(b):
         out["delta_aicc"] = a - b  # > 0: the corrected form is preferred
-        out["delta_chi2"] = pure["chi2"] - corrected["chi2"]
+        out["delta_chi2"] = chi_pure - corrected["chi2"]
         out["prefers"] = ("corrected" if a - b > AICC_MARGIN else "pure" if b - a > AICC_MARGIN
                           else "neither")
     return out
@@ -616,8 +638,11 @@ def level_off(states, window=K_WINDOW, n=None):
     dev = abs(low / k0 - 1) if k0 > 0 else math.inf
     res.update(K0=k0, K0_error=err, c=float(coef[1]), chi2=float(chi2), dof=int(dof), lowest=low,
                lowest_deviation=dev, value=k0, value_error=err)
-    if k0 <= LEVEL_SIGMAS * err:
+    if k0 + SIGMAS * err <= 0:
         res["verdict"] = "inconsistent"
+        res["reason"] = f"K0 = {k0:.4g} +- {err:.2g} is not above zero at {SIGMAS:g} sigma"
+    elif k0 <= LEVEL_SIGMAS * err:
+        res["verdict"] = "not resolved"
         res["reason"] = f"K0 = {k0:.4g} +- {err:.2g} is not above zero at {LEVEL_SIGMAS:g} sigma"
     elif dev > LEVEL_TOLERANCE:
         res["verdict"] = "inconsistent"
@@ -705,20 +730,14 @@ def collapse_test(states, y="G/K", window=COLLAPSE_WINDOW, n=None):
     member = np.array([[q[0]["mu"] == m for m in families[1:]] for q in inside], dtype=float)
     base = np.column_stack([np.ones_like(u), u, u * u])
 
-    def solve(design, sigma):
-        a = design / sigma[:, None]
-        coef, *_ = np.linalg.lstsq(a, v / sigma, rcond=None)
-        r = (v - design @ coef) / sigma
-        return coef, float(r @ r), np.linalg.inv(a.T @ a)
-
     sigma = np.array([q[3] / q[2] for q in inside])
     for _ in range(2):  # effective variance with the common curve's local slope
-        coef, _, _ = solve(base, sigma)
+        coef = fits.least_squares(base, v, sigma)[0]
         slope = coef[1] + 2 * coef[2] * u
         sigma = np.array([math.hypot(q[3] / q[2], s * q[4] / q[1]) for q, s in zip(inside, slope)])
-    _, chi_common, _ = solve(base, sigma)
-    coef_alt, chi_alt, cov_alt = solve(np.column_stack([base, member]), sigma)
-    dof_alt = len(inside) - 3 - extra
+    coef, _, chi_common, _ = fits.least_squares(base, v, sigma)
+    coef_alt, cov_alt, chi_alt, dof_alt = fits.least_squares(np.column_stack([base, member]), v,
+                                                             sigma)
     delta = chi_common - chi_alt
     scale = chi_alt / dof_alt
     if scale > 1:
@@ -730,7 +749,8 @@ def collapse_test(states, y="G/K", window=COLLAPSE_WINDOW, n=None):
         e = math.sqrt(cov_alt[3 + k, 3 + k] * max(1.0, scale))
         amp[m] = {"amplitude": math.exp(coef_alt[3 + k]), "error": math.exp(coef_alt[3 + k]) * e}
     res.update(p_value=p_value, value=p_value, delta_chi2=delta, chi2_common=chi_common,
-               chi2_per_family=chi_alt, dof=dof_alt, amplitudes=amp)
+               chi2_per_family=chi_alt, dof=dof_alt, amplitudes=amp,
+               curve=[float(v) for v in coef])  # ln y = c0 + c1 ln x + c2 ln^2 x, the common one
     worst = max(families[1:], key=lambda m: abs(math.log(amp[m]["amplitude"])))
     text = (f"the {len(families)} families' amplitudes differ by up to "
             f"{100 * abs(amp[worst]['amplitude'] - 1):.1f} % (mu = {worst}); p = {p_value:.3g}")
@@ -766,18 +786,21 @@ def z_fits(states, window=Z_WINDOW, n=None):
         err = [s["z_err"] if math.isfinite(s["z_err"]) and s["z_err"] > 0 else 1e-3 for s in live]
         p = [s["pressure"] for s in live]
         entry = {"window": window.to_dict(), "window_text": window.describe(), "n": len(live),
-                 "n_system": n, "left_out": [{"pressure": s["pressure"],
-                                              "reason": f"outside the window ({window.describe()})"}
-                                             for s in rows if not window.contains(0.0, s["pressure"])]}
+                 "n_system": n,
+                 "left_out": [{"pressure": s["pressure"],
+                               "reason": f"outside the window ({window.describe()})"
+                               if not window.contains(0.0, s["pressure"])
+                               else "no converged packing (z not finite)"}
+                              for s in rows if s not in live]}
         entry["beta_fixed"] = _z_form(p, [s["z"] for s in live], err, exponent=1 / 3)
         entry["beta_free"] = _z_form(p, [s["z"] for s in live], err)
         if mu == "0" and live:
             # z_iso(N') is each packing's own: fit z - z_iso(N') = A p^beta (0+ shares these
             # packings, and counts Delta z from 3)
+            # (the same data and errors as the other forms, each state's own z_iso a known
+            # offset, so that their AICc compare)
             z_iso = float(np.mean([s["z_iso"] for s in live]))
-            e_iso = [s["delta_z_iso_err"] if math.isfinite(s["delta_z_iso_err"])
-                     and s["delta_z_iso_err"] > 0 else e for s, e in zip(live, err)]
-            entry["iso_fixed"] = _z_form(p, [s["delta_z_iso"] + z_iso for s in live], e_iso,
+            entry["iso_fixed"] = _z_form(p, [s["delta_z_iso"] + z_iso for s in live], err,
                                          offset=z_iso)
             entry["z_iso"] = z_iso
         forms = {k: v for k, v in entry.items() if k in ("beta_fixed", "beta_free", "iso_fixed")}
@@ -946,7 +969,8 @@ def _window(default, delta_z_max, p_min, p_max):
 # one line per claim, for tables (the CLI, the report, the README's results)
 
 
-def _pm(value, error, digits=3):
+def pm(value, error, digits=3):
+    """``value +- error`` to ``digits`` decimals; "-" without a value."""
     if value is None:
         return "-"
     if error is None or not math.isfinite(error):
@@ -969,31 +993,31 @@ def summary(answers):
                "verdict": a.get("verdict", "not resolved"), "reason": a.get("reason", ""),
                "states": a.get("n", 0), "pure": "", "prefers": ""}
         if "exponent" in a:  # a power law: the asymptotic exponent
-            row.update(result=f"s = {_pm(a['exponent'], a['exponent_error'])}",
+            row.update(result=f"s = {pm(a['exponent'], a['exponent_error'])}",
                        claimed=f"{a['expected']:.3g}",
-                       pure=f"{_pm(pure.get('exponent'), pure.get('exponent_error'))} "
+                       pure=f"{pm(pure.get('exponent'), pure.get('exponent_error'))} "
                             f"({pure.get('verdict', 'not resolved')})",
                        prefers=(a.get("model_comparison") or {}).get("prefers", ""))
         elif key == "K/p^(1/3)":
-            row.update(result=f"K0 = {_pm(a['K0'], a['K0_error'], 4)}"
+            row.update(result=f"K0 = {pm(a['K0'], a['K0_error'], 4)}"
                               + (f", lowest {100 * a['lowest_deviation']:.1f} % from it"
                                  if a.get("lowest_deviation") is not None else ""),
                        claimed=f"K0 > 0 at {LEVEL_SIGMAS:g} sigma, lowest within "
                                f"{100 * LEVEL_TOLERANCE:g} %",
-                       pure=f"p^{_pm(pure.get('exponent'), pure.get('exponent_error'))} "
+                       pure=f"p^{pm(pure.get('exponent'), pure.get('exponent_error'))} "
                             f"({pure.get('verdict', 'not resolved')})")
         elif key == "omega_star_0+":
-            row.update(result=f"r = {_pm(a['ratio'], a['ratio_error'])}"
+            row.update(result=f"r = {pm(a['ratio'], a['ratio_error'])}"
                               + (f" over {a['decades']:.1f} decades" if a.get("decades") else ""),
                        claimed=f"r >= {FINITE_FRACTION:g}",
-                       pure=f"p^{_pm(pure.get('exponent'), pure.get('exponent_error'))}")
+                       pure=f"p^{pm(pure.get('exponent'), pure.get('exponent_error'))}")
         elif key == "G/K_collapse":
             fam = ", ".join(a.get("families") or [])
             row.update(result=(f"p = {a['p_value']:.3g}" if a.get("p_value") is not None else "-")
                        + (f" ({fam})" if fam else ""), claimed=f"p >= {P_TWO_SIGMA:g}")
         else:  # the z verdicts
             row.update(result=f"{'beta' if 'beta' in key else 'z_J'} = "
-                              f"{_pm(a.get('value'), a.get('value_error'), 3 if 'beta' in key else 4)}"
+                              f"{pm(a.get('value'), a.get('value_error'), 3 if 'beta' in key else 4)}"
                               + (f" (mu = {a['mu']})" if a.get("mu") is not None else ""),
                        claimed=f"{a['expected']:.4g}", prefers=a.get("prefers") or "")
         rows.append(row)
@@ -1008,10 +1032,10 @@ def z_summary(answers):
         fixed, free, iso = e["beta_fixed"], e["beta_free"], e.get("iso_fixed")
         rows.append({
             "mu": mu, "window": e["window_text"], "states": e["n"],
-            "z_J": _pm(fixed.get("z_J"), fixed.get("z_J_error"), 4),
-            "free": (f"z_J {_pm(free.get('z_J'), free.get('z_J_error'), 4)}, beta "
-                     f"{_pm(free.get('beta'), free.get('beta_error'))} ({free['verdict']})"),
-            "iso": (f"beta {_pm(iso.get('beta'), iso.get('beta_error'))} ({iso['verdict']})"
+            "z_J": pm(fixed.get("z_J"), fixed.get("z_J_error"), 4),
+            "free": (f"z_J {pm(free.get('z_J'), free.get('z_J_error'), 4)}, beta "
+                     f"{pm(free.get('beta'), free.get('beta_error'))} ({free['verdict']})"),
+            "iso": (f"beta {pm(iso.get('beta'), iso.get('beta_error'))} ({iso['verdict']})"
                     if iso else ""),
             "prefers": (e.get("prefers") or "") + ("" if e.get("decisive") else " (not decisive)"
                                                    if e.get("prefers") else "")})

@@ -231,11 +231,12 @@ class OmegaStar:
     n_bootstrap : int
         Resamples drawn (0 if no state could be resampled).
     log_covariance : ndarray, shape (S, S)
-        Covariance of ln omega* between the states: the bootstrap's, plus for each systematic
-        variant the outer product of the shifts of ln omega* it makes (relative to the main
-        reference).  Shifts common to all states (the scale, a window that moves every state
-        alike) cancel in an exponent or a ratio, which is why fits across states use this
-        rather than the per-state errors.
+        Covariance of ln omega* between the states: the bootstrap's (the overall scale's noise
+        included), plus the systematic part, ``systematic / omega*`` on the diagonal, correlated
+        between states as the variants' shifts of ln omega* are.  Shifts common to all states
+        (the scale, a window that moves every state alike) cancel in an exponent or a ratio,
+        which is why fits across states use this rather than per-state errors.  NaN without a
+        bootstrap (one packing per state).
     """
 
     labels: list
@@ -393,17 +394,20 @@ def omega_star(states, *, window=WINDOW, window_units="x", reference=None, scale
         if shifts:
             with np.errstate(all="ignore"):
                 sys_err = np.nanmax(np.array(shifts), axis=0) if np.any(np.isfinite(shifts)) else sys_err
-        # each variant a correlated shift of ln omega* (states it does not resolve unshifted):
-        # a window that moves every state alike moves no exponent
-        for v in variants:
-            if np.isfinite(v[ref]):
-                d = np.nan_to_num(np.log(v / v[ref]) - np.log(ratio))
-                cov += np.outer(d, d)
+        # the systematic part of the covariance of ln omega*: the per-state errors above on the
+        # diagonal, correlated as the variants' shifts are (states a variant does not resolve
+        # unshifted by it), so that a window that moves every state alike moves no exponent
+        d = np.array([np.nan_to_num(np.log(v / v[ref]) - np.log(ratio)) for v in variants
+                      if np.isfinite(v[ref])]).reshape(-1, s)
+        norm = np.sqrt(np.sum(d * d, axis=0))
+        u = np.divide(d, norm, out=np.zeros_like(d), where=norm > 0)
+        rel = np.nan_to_num(sys_err / w_star)
+        cov += np.outer(rel, rel) * (u.T @ u) + np.diag(np.where(norm > 0, 0.0, rel**2))
     error = np.sqrt(np.nan_to_num(boot) ** 2 + np.nan_to_num(sys_err) ** 2)
     fit_error = np.sqrt(np.nan_to_num(ratio_err * w_star[ref]) ** 2 + np.nan_to_num(sys_err) ** 2)
     none = np.isnan(boot) & np.isnan(sys_err)
     error[none] = fit_error[none] = np.nan
-    if not drawn and not systematic:
+    if not drawn:  # a few systematic shifts alone: not a covariance a fit could use
         cov[:] = np.nan
     return OmegaStar(labels=[sp.label for sp in spectra], omega_star=w_star, error=error,
                      bootstrap=boot, systematic=sys_err, fit_error=fit_error,
@@ -633,8 +637,5 @@ def collapse_spectra(packing, *matrix, method="auto", dense_max_dof=None, cut_fa
     kpm = collapse_kpm(packing, **common)
     if method == "kpm" or kpm.n_dof > DENSE_MAX_DOF:
         return [kpm]
-    try:
-        exact, _ = _below_cut(packing, common, kpm, cut_factor, dense_fallback=False)
-    except UnresolvedStateError:
-        exact = None
+    exact, _ = _below_cut(packing, common, kpm, cut_factor, dense_fallback=False)
     return [kpm] if exact is None else [kpm, exact]

@@ -102,34 +102,40 @@ def _whiten(sigma):
     if not (np.all(np.isfinite(sigma)) and np.all(scale > 0)):
         raise ValueError("the covariance must be finite with a positive diagonal")
     corr = sigma / np.outer(scale, scale)
-    try:
-        low = cholesky(corr, lower=True)
-    except np.linalg.LinAlgError:  # singular to rounding: the least regularization that works
-        low = cholesky(corr + 1e-9 * np.eye(len(corr)), lower=True)
+    if np.linalg.eigvalsh(corr)[0] < 1e-10:
+        raise ValueError("the covariance is singular: its data do not determine every residual "
+                         "(a covariance of a few systematic shifts alone has a low rank)")
+    low = cholesky(corr, lower=True)
     return lambda m: solve_triangular(low, m / (scale[:, None] if np.ndim(m) == 2 else scale),
                                       lower=True)
 
 
-def _straight_line(u, v, sigma, from_scatter):
-    """v = c0 + c1 u by weighted linear least squares: ``(coef, cov, chi2, dof)``; ``sigma`` the
-    errors of v, or their covariance (n, n); with ``from_scatter`` (no errors given) the
-    covariance is scaled by chi2 / dof."""
+def least_squares(design, v, sigma, from_scatter=False):
+    """v = design @ coef by weighted (``sigma`` the errors of v, shape (n,)) or generalized
+    (``sigma`` their covariance, shape (n, n)) linear least squares: ``(coef, cov, chi2, dof)``;
+    with ``from_scatter`` (no errors given) the covariance is scaled by chi2 / dof."""
     white = _whiten(sigma)
-    design = np.column_stack([np.ones_like(u), u])
     a = white(design)
     coef, *_ = np.linalg.lstsq(a, white(v), rcond=None)
     resid = white(v - design @ coef)
     chi2 = float(resid @ resid)
-    dof = len(u) - 2
+    dof = len(v) - design.shape[1]
     cov = np.linalg.inv(a.T @ a)
     if from_scatter:
         cov = cov * chi2 / dof
     return coef, cov, chi2, dof
 
 
+def _straight_line(u, v, sigma, from_scatter):
+    """v = c0 + c1 u by :func:`least_squares`."""
+    return least_squares(np.column_stack([np.ones_like(u), u]), v, sigma, from_scatter)
+
+
 def _log_sigma(y, yerr, cov):
     """The errors of ln y (``yerr / y``), or the covariance of ln y as given; ones without
     either."""
+    if cov is not None and yerr is not None:
+        raise ValueError("give the errors of y (yerr) or the covariance of ln y (cov), not both")
     if cov is not None:
         cov = np.asarray(cov, dtype=float)
         if cov.shape != (len(y), len(y)) or not np.allclose(cov, cov.T, rtol=1e-10, atol=0):
@@ -300,6 +306,19 @@ def _fixed_offset(x, y, yerr, y0):
 MAX_CORRECTION = 1.0
 
 
+def corrected_power(x, prefactor, exponent, correction, power=1.0):
+    """``a x^s (1 + b x^q)``: the corrected power law with the correction variable c = x^q."""
+    x = np.asarray(x, dtype=float)
+    return prefactor * x**exponent * (1.0 + correction * x**power)
+
+
+def corrected_slope(x, exponent, correction, power=1.0):
+    """d ln y / d ln x of :func:`corrected_power`: ``s + q b c / (1 + b c)``, c = x^q, which tends
+    to s as x -> 0."""
+    c = np.asarray(x, dtype=float) ** power
+    return exponent + power * correction * c / (1.0 + correction * c)
+
+
 @dataclass(frozen=True)
 class CorrectedPowerLaw:
     """A fitted ``y = prefactor * x^exponent * (1 + correction * c)``.
@@ -330,16 +349,13 @@ class CorrectedPowerLaw:
     dof: int
     n: int
 
-    def __call__(self, x, c=None):
-        x = np.asarray(x, dtype=float)
-        c = x if c is None else np.asarray(c, dtype=float)
-        return self.prefactor * x**self.exponent * (1.0 + self.correction * c)
+    def __call__(self, x, power=1.0):
+        """The model at x, the correction variable being c = x^power."""
+        return corrected_power(x, self.prefactor, self.exponent, self.correction, power)
 
-    def local_slope(self, c, power=1.0):
-        """d ln y / d ln x of the model where the correction variable is ``c = x^power``:
-        ``s + power b c / (1 + b c)``, which tends to s as x -> 0."""
-        c = np.asarray(c, dtype=float)
-        return self.exponent + power * self.correction * c / (1.0 + self.correction * c)
+    def local_slope(self, x, power=1.0):
+        """d ln y / d ln x of the model at x (:func:`corrected_slope`)."""
+        return corrected_slope(x, self.exponent, self.correction, power)
 
     def summary(self):
         return {k: float(getattr(self, k)) for k in (

@@ -224,26 +224,34 @@ def _collect_size(root, study, table, n):
     rows, left_out, values = _collapse(table, n, primary, keys, kinds, early)
     check = []
     live = [k for k, sp in enumerate(exact) if sp is not None]
-    if live:  # the same collapse on the exact spectra of the states that have them
+    if live:  # the same collapse on the exact spectra of the states that have them, against the
+        # KPM collapse's reference state at its omega*: the slices stop at 5 omega*, below the
+        # range of a crossover fit (I <= 0.5), so the check is of the ratios to the reference
+        refs = {r["family"]: ((r["mu"], r["pressure_target"]), r["omega_star"])
+                for r in rows if r["reference"]}
         sub_rows, _, _ = _collapse(table, n, [exact[k] for k in live], [keys[k] for k in live],
-                                   ["exact"] * len(live), [])
-        ref = {(r["mu"], r["pressure_target"]): r for r in sub_rows}
+                                   ["exact"] * len(live), [], refs)
+        ref = {(r["mu"], r["pressure_target"]): r for r in sub_rows if not r["reference"]}
         for r in rows:
             e = ref.get((r["mu"], r["pressure_target"]))
             if e is None:
                 continue
-            sig = math.hypot(r["fit_error"], e["fit_error"])
+            sig = math.hypot(r["fit_error"], e["fit_error"])  # ratio errors: the scale is shared
             check.append({"n": n, "mu": r["mu"], "pressure_target": r["pressure_target"],
-                          "kpm": r["omega_star"], "kpm_error": r["error"],
-                          "exact": e["omega_star"], "exact_error": e["error"],
+                          "kpm": r["omega_star"], "kpm_error": r["fit_error"],
+                          "exact": e["omega_star"], "exact_error": e["fit_error"],
                           "difference_sigmas": (r["omega_star"] - e["omega_star"]) / sig
                           if sig > 0 else None})
     return top, pooled, (rows, left_out, values, check)
 
 
-def _collapse(table, n, spectra, keys, kinds, early):
+def _collapse(table, n, spectra, keys, kinds, early, references=None):
     """omega*: one collapse per family (frictionless mu = 0 with 2 dof per grain; all frictional
-    states, mu = 0+ included), dropping the states that do not resolve their window."""
+    states, mu = 0+ included), dropping the states that do not resolve their window.
+
+    ``references`` (family -> ((mu, p), omega*)), for the exact check: each family is collapsed
+    against that reference state at that omega*, and skipped where the state is not among
+    ``spectra``."""
     from ..analysis.collapse import omega_star, window_scan
     from ..analysis.spectrum import UnresolvedStateError
 
@@ -252,10 +260,19 @@ def _collapse(table, n, spectra, keys, kinds, early):
                 [k for k, key in enumerate(keys) if key[0] != "0"]]
     for family in families:
         live = list(family)
+        name = "frictionless" if family and keys[family[0]][0] == "0" else "frictional"
         res = None
         while len(live) >= 2:
+            ref, scale = None, "crossover"
+            if references is not None:
+                if name not in references:
+                    break
+                want, scale = references[name]
+                ref = next((i for i, k in enumerate(live) if keys[k] == want), None)
+                if ref is None:
+                    break
             try:
-                res = omega_star([spectra[k] for k in live])
+                res = omega_star([spectra[k] for k in live], reference=ref, scale=scale)
                 break
             except UnresolvedStateError as e:
                 k = next(k for k in live if spectra[k].label == e.label)

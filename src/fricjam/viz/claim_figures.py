@@ -14,12 +14,12 @@ y / x^claimed against N Delta z, the variable of Goodrich, Liu & Nagel, PRL 109,
 are drawn only for studies with more than one N.
 """
 
-import math
 import re
 
 import numpy as np
 
 from ..analysis.claims import CLAIMS, STATEMENTS
+from ..analysis.fits import corrected_power, corrected_slope
 
 _COLORS = ["#1b5e9e", "#d9541e", "#2a9d55", "#8e44ad", "#c0392b", "#7f8c8d", "#b8860b",
            "#16a085", "#34495e", "#e67e22"]
@@ -117,8 +117,8 @@ def power_claim(res, answer, fig=None):
     _data(left, res.study, answer)
     x = _span(answer)
     if x is not None and answer.get("exponent") is not None:
-        q = claim.correction
-        y = answer["prefactor"] * x ** answer["exponent"] * (1 + answer["correction"] * x**q)
+        y = corrected_power(x, answer["prefactor"], answer["exponent"], answer["correction"],
+                            claim.correction)
         left.plot(x, y, "-", color="k", lw=1.2,
                   label=f"asymptotic: s = {answer['exponent']:.3f}")
     pure = answer.get("pure") or {}
@@ -128,10 +128,9 @@ def power_claim(res, answer, fig=None):
     _legend(left)
     _slopes(right, res.study, answer, claim.expected, _LABELS.get(answer["x"], answer["x"]))
     if x is not None and answer.get("exponent") is not None:
-        c = x**claim.correction
-        b = answer["correction"]
-        right.plot(x, answer["exponent"] + claim.correction * b * c / (1 + b * c), "-",
-                   color="k", lw=1.2, label="asymptotic fit's slope")
+        right.plot(x, corrected_slope(x, answer["exponent"], answer["correction"],
+                                      claim.correction), "-", color="k", lw=1.2,
+                   label="asymptotic fit's slope")
     trend = answer.get("slope_trend") or {}
     if x is not None and trend.get("s0") is not None:
         right.plot(x, trend["s0"] + trend["t"] * x**claim.correction, "--", color="0.5", lw=1,
@@ -178,17 +177,16 @@ def collapse_claim(res, answer):
     """G/K against Delta z per mu with the common curve, and each state's ratio to it."""
     fig, (left, right) = _panels()
     _data(left, res.study, answer)
-    states = answer.get("states") or []
-    if len(states) >= 3:
-        u = np.log([s["x"] for s in states])
-        v = np.log([s["y"] for s in states])
-        w = np.array([s["y"] / s["error"] for s in states])
-        coef = np.polyfit(u, v, 2, w=w)
+    if answer.get("curve"):  # the common curve the test fitted, ln y quadratic in ln x
+
+        def curve(x):
+            u = np.log(x)
+            return np.exp(answer["curve"][0] + answer["curve"][1] * u + answer["curve"][2] * u * u)
+
         x = _span(answer)
-        left.plot(x, np.exp(np.polyval(coef, np.log(x))), "-", color="k", lw=1.2,
-                  label="one curve for all mu")
+        left.plot(x, curve(x), "-", color="k", lw=1.2, label="one curve for all mu")
         for mu, rows in _states_by_mu(answer).items():
-            r = [s["y"] / math.exp(np.polyval(coef, math.log(s["x"]))) for s in rows]
+            r = [s["y"] / float(curve(s["x"])) for s in rows]
             right.errorbar([s["x"] for s in rows], r,
                            yerr=[s["error"] / s["y"] * q for s, q in zip(rows, r)], fmt="o",
                            ms=4, color=_colour(res.study, mu), label=f"mu = {mu}")

@@ -13,7 +13,7 @@ from collections import Counter
 from pathlib import Path
 
 from .._version import __version__
-from ..analysis.claims import CLAIMS, SIGMAS, STATEMENTS, summary, z_summary
+from ..analysis.claims import CLAIMS, SIGMAS, STATEMENTS, pm, summary, z_summary
 
 _POWER = {c.key: c for c in CLAIMS}
 _NAMES = {"delta_z": "Delta z", "delta_z_iso": "z - z_iso(N')", "pressure": "p",
@@ -121,43 +121,37 @@ def _details(key, a):
     if key in _POWER:
         pure, mc, tr = a.get("pure") or {}, a.get("model_comparison") or {}, a.get("slope_trend") or {}
         chi = (f"{a['chi2'] / a['dof']:.2f}" if a.get("dof") else "-")
-        rows.append(("asymptotic (a)", a.get("form"), _num(a.get("exponent"), a.get("exponent_error")),
-                     f"b = {_num(a.get('correction'), a.get('correction_error'))}, chi2/dof {chi}",
+        rows.append(("asymptotic (a)", a.get("form"), pm(a.get("exponent"), a.get("exponent_error")),
+                     f"b = {pm(a.get('correction'), a.get('correction_error'))}, chi2/dof {chi}",
                      a["verdict"]))
         pchi = (f"{pure['chi2'] / pure['dof']:.2f}" if pure.get("dof") else "-")
-        rows.append(("pure windowed (c)", "y = a x^s", _num(pure.get("exponent"), pure.get("exponent_error")),
+        rows.append(("pure windowed (c)", "y = a x^s", pm(pure.get("exponent"), pure.get("exponent_error")),
                      f"chi2/dof {pchi}", pure.get("verdict", "")))
         rows.append(("local slopes (b)", "slope = s0 + t x^q",
-                     _num(tr.get("s0"), tr.get("s0_error")), f"{tr.get('n', 0)} slopes; the "
-                     f"smallest x: {_num((tr.get('smallest') or {}).get('slope'), (tr.get('smallest') or {}).get('error'))}",
+                     pm(tr.get("s0"), tr.get("s0_error")), f"{tr.get('n', 0)} slopes; the "
+                     f"smallest x: {pm((tr.get('smallest') or {}).get('slope'), (tr.get('smallest') or {}).get('error'))}",
                      "approaches the claim" if tr.get("approaches") else "diagnostic"))
-        rows.append(("model comparison", "AICc", f"delta = {_num(mc.get('delta_aicc'), None, 1)}",
-                     f"delta chi2 = {_num(mc.get('delta_chi2'), None, 1)}",
+        rows.append(("model comparison", "AICc", f"delta = {pm(mc.get('delta_aicc'), None, 1)}",
+                     f"delta chi2 = {pm(mc.get('delta_chi2'), None, 1)}",
                      f"prefers {mc.get('prefers')}"))
     elif key == "K/p^(1/3)":
         pure = a.get("pure") or {}
-        rows.append(("levels off", a.get("form"), f"K0 = {_num(a.get('K0'), a.get('K0_error'), 4)}",
-                     f"lowest p: {_num(a.get('lowest'), None, 4)}", a["verdict"]))
-        rows.append(("pure windowed", "K/p^(1/3) = a p^s", _num(pure.get("exponent"), pure.get("exponent_error")),
+        rows.append(("levels off", a.get("form"), f"K0 = {pm(a.get('K0'), a.get('K0_error'), 4)}",
+                     f"lowest p: {pm(a.get('lowest'), None, 4)}", a["verdict"]))
+        rows.append(("pure windowed", "K/p^(1/3) = a p^s", pm(pure.get("exponent"), pure.get("exponent_error")),
                      "", pure.get("verdict", "")))
     elif key == "G/K_collapse":
         amp = a.get("amplitudes") or {}
-        rows.append(("one curve", a.get("form"), f"p = {_num(a.get('p_value'), None, 4)}",
-                     f"delta chi2 = {_num(a.get('delta_chi2'), None, 1)}; amplitudes " +
-                     ", ".join(f"mu={m}: {_num(v['amplitude'], v['error'])}" for m, v in amp.items()),
+        rows.append(("one curve", a.get("form"), f"p = {pm(a.get('p_value'), None, 4)}",
+                     f"delta chi2 = {pm(a.get('delta_chi2'), None, 1)}; amplitudes " +
+                     ", ".join(f"mu={m}: {pm(v['amplitude'], v['error'])}" for m, v in amp.items()),
                      a["verdict"]))
     else:
-        rows.append((key, a.get("form"), _num(a.get("value"), a.get("value_error"), 4),
+        rows.append((key, a.get("form"), pm(a.get("value"), a.get("value_error"), 4),
                      f"claimed {a.get('expected', 0):.4g}", a["verdict"]))
     body = "".join("<tr>" + "".join(f"<td>{_e(v)}</td>" for v in r) + "</tr>" for r in rows)
     return ("<table><tr><th>answer</th><th>form</th><th>value</th><th>also</th><th>verdict</th>"
             f"</tr>{body}</table>")
-
-
-def _num(v, e, digits=3):
-    if v is None:
-        return "-"
-    return f"{v:.{digits}f}" + (f" +- {e:.{digits}f}" if e is not None else "")
 
 
 def _claim_sections(fits, figs):
@@ -216,24 +210,20 @@ def _status_table(t, study):
 
 
 def _finite_size(fits, figs):
-    trends = fits.get("finite_size")
-    if not trends:
+    from .tables import finite_size_rows
+
+    sizes, rows = finite_size_rows(fits)
+    if not rows:
         return ""
-    sizes = sorted({r["n"] for t in trends.values() for r in t["sizes"]})
     head = "".join(f"<th>N = {n}</th>" for n in sizes)
-    rows = []
-    for key, t in trends.items():
-        cells = {r["n"]: r for r in t["sizes"]}
-        row = "".join(f"<td>{_num(cells[n]['exponent'], cells[n]['exponent_error'])}<br>"
-                      f"<small>{_e(cells[n]['verdict'])}</small></td>" for n in sizes)
-        trend = "-" if t["slope_ln_n"] is None else \
-            f"{t['slope_ln_n']:.3f} +- {t['slope_error']:.3f} ({t['trend']})"
-        rows.append(f"<tr><td>{_e(key)}</td>{row}<td>{_e(trend)}</td></tr>")
+    body = "".join(f"<tr><td>{_e(key)}</td>" + "".join(
+        f"<td>{_e(a)}<br><small>{_e(v)}</small></td>" for a, v in answers) +
+        f"<td>{_e(trend)}</td></tr>" for key, answers, trend in rows)
     imgs = "".join(f"<figure>{img}<figcaption>{_e(FIGURE_CAPTIONS[n])}</figcaption></figure>"
                    for n in ("finite_size", "n_delta_z") if (img := _image(figs, n)))
     return (f"<h2>Finite size</h2><p>The asymptotic answer of each claim at each N, and its "
             f"trend: a straight line in ln N, 'none' where its slope is within {SIGMAS:g} sigma "
-            f"of 0.</p><table><tr><th>claim</th>{head}<th>d s / d ln N</th></tr>{''.join(rows)}"
+            f"of 0.</p><table><tr><th>claim</th>{head}<th>d s / d ln N</th></tr>{body}"
             f"</table>{imgs}")
 
 
@@ -242,11 +232,13 @@ def _kpm_check(fits):
     if not rows:
         return ""
     body = "".join(f"<tr><td>{r['n']}</td><td>{_e(r['mu'])}</td><td>{r['pressure_target']:g}</td>"
-                   f"<td>{_num(r['kpm'], r['kpm_error'], 4)}</td>"
-                   f"<td>{_num(r['exact'], r['exact_error'], 4)}</td>"
-                   f"<td>{_num(r['difference_sigmas'], None, 2)}</td></tr>" for r in rows)
+                   f"<td>{pm(r['kpm'], r['kpm_error'], 4)}</td>"
+                   f"<td>{pm(r['exact'], r['exact_error'], 4)}</td>"
+                   f"<td>{pm(r['difference_sigmas'], None, 2)}</td></tr>" for r in rows)
     return ("<h3>omega* from the KPM integrated DOS against the exact modes</h3><p>The same "
-            "packings; the difference in units of the two errors combined.</p><table><tr><th>N</th>"
+            "packings, each collapse against the KPM collapse's reference state at its omega* "
+            "(the exact modes stop at 5 omega*, below a crossover fit's range); errors of the "
+            "ratios to it, the difference in units of the two combined.</p><table><tr><th>N</th>"
             "<th>mu</th><th>p</th><th>KPM</th><th>exact (sliced)</th><th>difference / sigma</th>"
             f"</tr>{body}</table>")
 

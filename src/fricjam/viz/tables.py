@@ -5,7 +5,7 @@ the committed fit outputs (``docs/results/*.json``, ``python docs/results.py``),
 hand; a test checks that the documents hold what the functions make.
 """
 
-from ..analysis.claims import summary, z_summary
+from ..analysis.claims import pm, summary, z_summary
 
 
 def _row(cells):
@@ -34,27 +34,34 @@ def z_table(fits):
     return "\n".join(lines)
 
 
+def finite_size_rows(fits):
+    """Per power-law claim: its key, the asymptotic answer at each N as text, and its trend in
+    ln N; ``(sizes, rows)``, empty for a study of one N."""
+    trends = fits.get("finite_size")
+    if not trends:
+        return [], []
+    sizes = sorted({r["n"] for t in trends.values() for r in t["sizes"]})
+    rows = []
+    for key, t in trends.items():
+        cells = {r["n"]: r for r in t["sizes"]}
+        answers = [(pm(cells[n]["exponent"], cells[n]["exponent_error"]), cells[n]["verdict"])
+                   if n in cells else ("-", "not resolved") for n in sizes]
+        trend = "-" if t["slope_ln_n"] is None else \
+            f"{pm(t['slope_ln_n'], t['slope_error'])} ({t['trend']})"
+        rows.append((key, answers, trend))
+    return sizes, rows
+
+
 def finite_size_table(fits):
     """The asymptotic answer of each power-law claim per N and its trend in ln N (empty for a
     study of one N)."""
-    trends = fits.get("finite_size")
-    if not trends:
+    sizes, rows = finite_size_rows(fits)
+    if not rows:
         return ""
-    sizes = sorted({r["n"] for t in trends.values() for r in t["sizes"]})
     head = ["claim"] + [f"N = {n}" for n in sizes] + ["d s / d ln N"]
     lines = [_row(head), _row(["---"] * len(head))]
-    for key, t in trends.items():
-        cells = {r["n"]: r for r in t["sizes"]}
-
-        def cell(n):
-            r = cells.get(n)
-            if r is None or r["exponent"] is None:
-                return f"- ({r['verdict'] if r else 'not resolved'})"
-            return f"{r['exponent']:.3f} +- {r['exponent_error']:.3f} ({r['verdict']})"
-
-        trend = "-" if t["slope_ln_n"] is None else \
-            f"{t['slope_ln_n']:.3f} +- {t['slope_error']:.3f} ({t['trend']})"
-        lines.append(_row([key] + [cell(n) for n in sizes] + [trend]))
+    for key, answers, trend in rows:
+        lines.append(_row([key] + [f"{a} ({v})" for a, v in answers] + [trend]))
     return "\n".join(lines)
 
 
@@ -68,8 +75,7 @@ def kpm_table(fits):
     for r in rows:
         d = r.get("difference_sigmas")
         lines.append(_row([r["n"], r["mu"], f"{r['pressure_target']:g}",
-                           f"{r['kpm']:.4f} +- {r['kpm_error']:.4f}",
-                           f"{r['exact']:.4f} +- {r['exact_error']:.4f}",
+                           pm(r["kpm"], r["kpm_error"], 4), pm(r["exact"], r["exact_error"], 4),
                            "-" if d is None else f"{d:+.2f}"]))
     return "\n".join(lines)
 
