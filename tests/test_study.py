@@ -282,7 +282,12 @@ def test_fit_command(tiny, capsys):
     assert set(out["z"]) == {"0", "0+", "1"} and out["n_system"] == 64
     assert all(f["beta_fixed"] for f in out["z"].values())
     assert cli.main(["fit", str(tiny)]) == 0
-    assert "verdict" in capsys.readouterr().out
+    lines = capsys.readouterr().out.splitlines()
+    head = next(line for line in lines if line.startswith("claim "))
+    column = head.index("verdict")  # each column as wide as its widest cell: verdicts align
+    for c in CLAIMS:
+        row = next(line for line in lines if line.startswith(c.key + " "))
+        assert row[column:].split("  ")[0] == out[c.key]["verdict"], row
     assert cli.main(["fit", str(tiny), "--p-max", "1e-9"]) == 2
     assert "p_max=1e-09" in capsys.readouterr().err
 

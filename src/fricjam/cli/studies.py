@@ -69,16 +69,12 @@ def cmd_fit(args):
         return 0
     print(f"N = {fits['n_system']}: the asymptotic answer of each claim (the pure windowed fit "
           "beside it)")
-    print(f"{'claim':<36} {'window':<16} {'result':<34} {'claimed':<10} {'verdict':<13} "
-          f"{'pure fit':<26} prefers")
-    for r in summary(fits):
-        print(f"{r['key']:<36} {r['window']:<16} {r['result']:<34} {r['claimed'][:10]:<10} "
-              f"{r['verdict']:<13} {r['pure']:<26} {r['prefers']}")
+    _columns(["claim", "window", "result", "claimed", "verdict", "pure fit", "prefers"],
+             [[r["key"], r["window"], r["result"], r["claimed"], r["verdict"], r["pure"],
+               r["prefers"]] for r in summary(fits)])
     print()
-    print(f"{'mu':<6} {'z_J (beta = 1/3)':<20} {'z_J and beta free':<48} "
-          f"{'z_iso fixed':<28} prefers")
-    for r in z_summary(fits):
-        print(f"{r['mu']:<6} {r['z_J']:<20} {r['free']:<48} {r['iso']:<28} {r['prefers']}")
+    _columns(["mu", "z_J (beta = 1/3)", "z_J and beta free", "z_iso fixed", "prefers"],
+             [[r["mu"], r["z_J"], r["free"], r["iso"], r["prefers"]] for r in z_summary(fits)])
     for key, t in (fits.get("finite_size") or {}).items():
         sizes = ", ".join(f"N={r['n']}: {r['exponent']:.3f}" if r["exponent"] is not None
                           else f"N={r['n']}: -" for r in t["sizes"])
@@ -86,6 +82,13 @@ def cmd_fit(args):
                  f"; d s / d ln N = {t['slope_ln_n']:.3f} +- {t['slope_error']:.3f} ({t['trend']})")
         print(f"finite size, {key}: {sizes}{trend}")
     return 0
+
+
+def _columns(head, rows):
+    """Print a text table, each column as wide as its widest cell."""
+    width = [max(len(str(c)) for c in col) for col in zip(head, *rows)]
+    for row in [head] + rows:
+        print("  ".join(str(c).ljust(w) for c, w in zip(row, width)).rstrip())
 
 
 def cmd_study_status(args):
