@@ -5,6 +5,7 @@ theme: readthedocs
 strict: true
 nav:
   - Home: index.md
+  - Tutorial: tutorial.ipynb
   - Tour: tour.md
   - Physics: physics.md
   - Results: results.md
@@ -21,6 +22,11 @@ nav:
       - viz (pictures): api/viz.md
 plugins:
   - search
+  # the tutorial, executed by every build (so CI runs it, and its cells' assertions), with outputs
+  - mkdocs-jupyter:
+      execute: true
+      allow_errors: false
+      include: ["tutorial.ipynb"]
   - mkdocstrings:
       handlers:
         python:

@@ -15,34 +15,48 @@ Quick tour::
     check = fricjam.strain_experiment(packing)       # the same by a small-strain DEM run
 """
 
+import importlib
 import logging
 
 from ._version import __version__
-from .analysis.collapse import OmegaStar, omega_star, window_scan
-from .analysis.dos import DensityOfStates, density_of_states
-from .analysis.dynamical import DynamicalMatrix, dynamical_matrix
-from .analysis.elasticity import FloppyNetworkError, Moduli, elastic_moduli
-from .analysis.fits import PowerLaw, fit_offset_power_law, fit_power_law
-from .analysis.modes import Modes, vibrational_modes
-from .analysis.options import AnalysisOptions
-from .analysis.spectrum import Spectrum
-from .analysis.strain import StrainResponse, strain_experiment
-from .core.contact import ContactLaw
-from .core.network import Network, contact_network
-from .core.packing import Convergence, Packing, load_packing, save_packing
-from .dem.engine import Engine
-from .dem.prepare import prepare
-from .dem.protocol import relax
-from .dem.settings import Protocol, Tolerances
-from .io.hdf5 import load_modes, save_modes
-from .io.interchange import read_lammps, read_xyz, write_gsd, write_lammps, write_xyz
 
-__all__ = ["AnalysisOptions", "ContactLaw", "Convergence", "DensityOfStates", "DynamicalMatrix", "Engine",
-           "FloppyNetworkError", "Modes", "Moduli", "Network", "OmegaStar", "Packing", "PowerLaw",
-           "Protocol", "Spectrum", "StrainResponse", "Tolerances", "contact_network",
-           "density_of_states", "dynamical_matrix", "elastic_moduli", "fit_offset_power_law",
-           "fit_power_law", "load_modes", "load_packing", "omega_star", "prepare", "read_lammps",
-           "read_xyz", "relax", "save_modes", "save_packing", "strain_experiment", "vibrational_modes",
-           "window_scan", "write_gsd", "write_lammps", "write_xyz", "__version__"]
+#: the public names and the modules that define them, imported on first use (PEP 562), so that
+#: ``import fricjam`` and ``fricjam --help`` load neither numba, scipy nor matplotlib
+_WHERE = {
+    "analysis.collapse": ["OmegaStar", "omega_star", "window_scan"],
+    "analysis.dos": ["DensityOfStates", "density_of_states"],
+    "analysis.dynamical": ["DynamicalMatrix", "dynamical_matrix"],
+    "analysis.elasticity": ["FloppyNetworkError", "Moduli", "elastic_moduli"],
+    "analysis.fits": ["PowerLaw", "fit_offset_power_law", "fit_power_law"],
+    "analysis.modes": ["Modes", "vibrational_modes"],
+    "analysis.options": ["AnalysisOptions"],
+    "analysis.spectrum": ["Spectrum"],
+    "analysis.strain": ["StrainResponse", "strain_experiment"],
+    "core.contact": ["ContactLaw"],
+    "core.network": ["Network", "contact_network"],
+    "core.packing": ["Convergence", "Packing", "load_packing", "save_packing"],
+    "dem.engine": ["Engine"],
+    "dem.prepare": ["prepare"],
+    "dem.protocol": ["relax"],
+    "dem.settings": ["Protocol", "Tolerances"],
+    "io.hdf5": ["load_modes", "save_modes"],
+    "io.interchange": ["read_lammps", "read_xyz", "write_gsd", "write_lammps", "write_xyz"],
+}
+_MODULE = {name: module for module, names in _WHERE.items() for name in names}
+
+__all__ = sorted(_MODULE) + ["__version__"]
+
+
+def __getattr__(name):
+    if name not in _MODULE:
+        raise AttributeError(f"module 'fricjam' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{_MODULE[name]}", __name__), name)
+    globals()[name] = value  # once imported, an ordinary attribute
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))
+
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())

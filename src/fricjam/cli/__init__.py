@@ -13,11 +13,12 @@ quietly with 0.
 import os
 import sys
 
-from .parser import build_parser
+from .parser import build_parser, command_of
 
 
 def main(argv=None):
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(command_of(argv))
     args = parser.parse_args(argv)
     if getattr(args, "pressure", "absent") is None:
         args.pressure = [1e-4]

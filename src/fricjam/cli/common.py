@@ -1,10 +1,20 @@
 """Argument types, the progress display and helpers shared by the commands."""
 
 import argparse
+import json
 import math
 import sys
 
-from .._progress import progress_bar
+
+def print_json(obj, indent=2):
+    """Print ``obj`` on stdout as strict JSON (RFC 8259: no NaN or Infinity), the output of every
+    ``--json``: a number that is not finite (not computed, not defined, or infinite) is null; labels
+    such as mu = "inf" are strings already; paths are strings."""
+    from ..core.store import jsonable
+
+    json.dump(jsonable(obj, nonfinite="null"), sys.stdout, indent=indent, allow_nan=False,
+              default=str)
+    print()
 
 
 def mu_type(text):
@@ -52,6 +62,8 @@ class Progress:
     live on a terminal, a line every few seconds in a log."""
 
     def __init__(self, stream=sys.stderr, every=5.0, label=""):
+        from .._progress import progress_bar  # tqdm, imported where a bar is shown
+
         self.bar = progress_bar(stream, every, unit="step", unit_scale=True,
                                 desc=label.strip() or None)
 

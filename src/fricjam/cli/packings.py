@@ -1,11 +1,10 @@
 """``fricjam pack``, ``info``, ``export``, ``import`` and ``draw``: making, inspecting, converting and drawing packings."""
 
-import json
 import sys
 import time
 from pathlib import Path
 
-from .common import Progress, analysis_options, packing_filename
+from .common import Progress, analysis_options, packing_filename, print_json
 
 
 def cmd_pack(args):
@@ -78,8 +77,7 @@ def cmd_pack(args):
                   f"[|F|res={c.force_residual:.1e} |tau|res={c.torque_residual:.1e} "
                   f"steps={c.steps} wall={c.wall:.1f}s]")
     if args.json:
-        json.dump({"packings": rows, "wall": time.perf_counter() - t0}, sys.stdout, indent=2)
-        print()
+        print_json({"packings": rows, "wall": time.perf_counter() - t0})
     return 0 if all(pk.converged for pk in packings) else 3
 
 
@@ -115,8 +113,7 @@ def cmd_info(args):
         s["sensitivity"] = sensitivity(pk)
         rows.append(s)
     if args.json:
-        json.dump(rows if len(rows) > 1 else rows[0], sys.stdout, indent=2)
-        print()
+        print_json(rows if len(rows) > 1 else rows[0])
         return 0
     for s in rows:
         c = s["convergence"]

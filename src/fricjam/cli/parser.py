@@ -61,20 +61,12 @@ def add_analysis_options(parser, modes=True):
     parser.add_argument("--json", action="store_true", help="print JSON on stdout")
 
 
-def build_parser():
-    from ..analysis.options import VARIANTS
-    from ..analysis.strain import EXPERIMENT_MOBILIZED
+def _pack(sub, help):
     from ..core.contact import LEVER_ARMS, TANGENTIAL
     from ..core.grains import DISTRIBUTIONS, INERTIA_FACTOR
     from ..dem.settings import RECIPES, RELAX_METHODS
-    from ..io.interchange import EXPORTERS
-    from ..studies.study import PRESETS
 
-    p = argparse.ArgumentParser(prog="fricjam", description="fricjam: jammed packings of frictional grains, and what makes them solid")
-    p.add_argument("--version", action="version", version=f"fricjam {__version__}")
-    sub = p.add_subparsers(dest="command", required=True)
-
-    pk = sub.add_parser("pack", help="make jammed packings at target pressures",
+    pk = sub.add_parser("pack", help=help,
                         description="Make jammed packings of frictional Hertz-Mindlin grains by "
                         "radius inflation under damping, one HDF5 file per target pressure.")
     pk.add_argument("--n", type=int, default=1000, help="number of grains (default 1000)")
@@ -113,21 +105,30 @@ def build_parser():
     pk.add_argument("--quiet", action="store_true", help="no progress display")
     pk.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     pk.set_defaults(func=cmd_pack)
+    return pk
 
-    info = sub.add_parser("info", help="summarize packing files", description="Summarize packing files.")
+
+def _info(sub, help):
+    info = sub.add_parser("info", help=help, description="Summarize packing files.")
     info.add_argument("files", nargs="+", help="packing HDF5 files")
     info.add_argument("--json", action="store_true", help="print JSON")
     info.set_defaults(func=cmd_info)
+    return info
 
-    md = sub.add_parser("modes", help="vibrational modes of packings",
+
+def _modes(sub, help):
+    md = sub.add_parser("modes", help=help,
                         description="Eigenfrequencies of the dynamical matrix (translations and "
                         "rotations, rattlers removed) of each packing.")
     md.add_argument("files", nargs="+", help="packing HDF5 files")
     md.add_argument("--out", default=None, help="write all modes to this HDF5 file")
     add_analysis_options(md)
     md.set_defaults(func=cmd_modes)
+    return md
 
-    ds = sub.add_parser("dos", help="density of vibrational states",
+
+def _dos(sub, help):
+    ds = sub.add_parser("dos", help=help,
                         description="Pooled density of states per (mu, p target, analysis), from "
                         "packing files (modes computed here) or modes files (fricjam modes --out).")
     ds.add_argument("files", nargs="+", help="packing or modes HDF5 files (the analysis options "
@@ -138,16 +139,25 @@ def build_parser():
     ds.add_argument("--unscaled", action="store_true", help="do not scale frequencies by p^(1/6)")
     add_analysis_options(ds)
     ds.set_defaults(func=cmd_dos)
+    return ds
 
-    mo = sub.add_parser("moduli", help="bulk and shear moduli by linear response",
+
+def _moduli(sub, help):
+    mo = sub.add_parser("moduli", help=help,
                         description="Elastic tensor, K and G (relaxed and affine) of each packing by "
                         "linear response of the dynamical matrix, as a table.  Exit status 4 if a "
                         "network has floppy modes (reported in the table).")
     mo.add_argument("files", nargs="+", help="packing HDF5 files")
     add_analysis_options(mo, modes=False)
     mo.set_defaults(func=cmd_moduli)
+    return mo
 
-    st = sub.add_parser("strain", help="small-strain DEM experiment",
+
+def _strain(sub, help):
+    from ..analysis.options import VARIANTS
+    from ..analysis.strain import EXPERIMENT_MOBILIZED
+
+    st = sub.add_parser("strain", help=help,
                         description="Apply +-eps of each unit strain, relax with the engine, and "
                         "print d sigma / d eps beside the linear-response moduli.")
     st.add_argument("file", help="packing HDF5 file")
@@ -163,8 +173,11 @@ def build_parser():
     st.add_argument("--quiet", action="store_true", help="no progress display")
     st.add_argument("--json", action="store_true", help="print JSON on stdout")
     st.set_defaults(func=cmd_strain)
+    return st
 
-    om = sub.add_parser("omega-star", help="crossover frequency from the integrated-DOS collapse",
+
+def _omega_star(sub, help):
+    om = sub.add_parser("omega-star", help=help,
                         description="omega* per state (files grouped by mu and p target) by "
                         "collapsing the integrated DOS (frequencies / p^(1/6)), with bootstrap "
                         "and window errors and the alternative definitions.")
@@ -184,8 +197,13 @@ def build_parser():
                     help="write omega* against the window's upper edge (Fig. 2a style)")
     add_analysis_options(om)
     om.set_defaults(func=cmd_omega_star)
+    return om
 
-    sd = sub.add_parser("study", help="sweeps over mu, p and realizations",
+
+def _study(sub, help):
+    from ..studies.study import PRESETS
+
+    sd = sub.add_parser("study", help=help,
                         description="Run, inspect and collect studies (see fricjam.studies.study).")
     ssub = sd.add_subparsers(dest="study_command", required=True)
     sr = ssub.add_parser("run", help="run (or resume) a study",
@@ -206,7 +224,15 @@ def build_parser():
     ss.add_argument("root", help="study directory")
     ss.add_argument("--json", action="store_true", help="print JSON")
     ss.set_defaults(func=cmd_study_status)
-    ft = sub.add_parser("fit", help="refit the claims of a collected study with other windows",
+    sc = ssub.add_parser("collect", help="results table, DOS dataset, omega* and fits")
+    sc.add_argument("root", help="study directory")
+    sc.add_argument("--json", action="store_true", help="print JSON")
+    sc.set_defaults(func=cmd_study_collect)
+    return sd
+
+
+def _fit(sub, help):
+    ft = sub.add_parser("fit", help=help,
                         description="Fit the seed paper's scaling claims on a collected study "
                         "(fricjam study collect) with its default windows or others, without "
                         "recomputing anything: exponent, error, chi^2/dof, verdict, the states "
@@ -219,22 +245,30 @@ def build_parser():
     ft.add_argument("--p-max", type=positive_type(float, "p-max"), default=None, help="highest pressure")
     ft.add_argument("--json", action="store_true", help="print JSON")
     ft.set_defaults(func=cmd_fit)
-    sc = ssub.add_parser("collect", help="results table, DOS dataset, omega* and fits")
-    sc.add_argument("root", help="study directory")
-    sc.add_argument("--json", action="store_true", help="print JSON")
-    sc.set_defaults(func=cmd_study_collect)
+    return ft
 
-    fg = sub.add_parser("figures", help="the paper's figures of a collected study",
+
+def _figures(sub, help):
+    fg = sub.add_parser("figures", help=help,
                         description="Write fig1a ... fig4b (PNG and PDF) from a collected study.")
     fg.add_argument("root", help="study directory")
     fg.add_argument("--out", default=None, help="output directory (default STUDY/figures)")
     fg.set_defaults(func=cmd_figures)
-    rp = sub.add_parser("report", help="one HTML page with figures, fits and provenance")
+    return fg
+
+
+def _report(sub, help):
+    rp = sub.add_parser("report", help=help)
     rp.add_argument("root", help="study directory")
     rp.add_argument("--out", default=None, help="output file (default STUDY/report.html)")
     rp.set_defaults(func=cmd_report)
+    return rp
 
-    dr = sub.add_parser("draw", help="picture of a packing, a trajectory frame, or a mode",
+
+def _draw(sub, help):
+    from ..viz.draw import COLORS
+
+    dr = sub.add_parser("draw", help=help,
                         description="Draw a packing (or a frame of a .gsd trajectory): grains to "
                         "scale in the periodic cell, force-bearing contacts as segments of width "
                         "f_n / <f_n>, fully mobilized contacts in red, rattlers open; or one "
@@ -242,8 +276,6 @@ def build_parser():
     dr.add_argument("file", help="packing HDF5 file, or a GSD trajectory (.gsd)")
     dr.add_argument("--out", default=None, help="FILE.png, .svg or .pdf (default: the input "
                     "name with .png)")
-    from ..viz.draw import COLORS
-
     dr.add_argument("--color", choices=COLORS, default="rattler",
                     help="grain colour: rattler (plain, rattlers open; default), z (contacts per "
                     "grain) or mobilized (fully mobilized contacts per grain)")
@@ -255,8 +287,13 @@ def build_parser():
     dr.add_argument("--lowest", action="store_true", help="draw the lowest non-zero mode")
     add_matrix_flags(dr, unconverged="draw modes of an unconverged packing")
     dr.set_defaults(func=cmd_draw)
+    return dr
 
-    ex = sub.add_parser("export", help="write a packing as GSD, extended XYZ or LAMMPS files",
+
+def _export(sub, help):
+    from ..io.interchange import EXPORTERS
+
+    ex = sub.add_parser("export", help=help,
                         description="GSD (OVITO: diameters, contact network as bonds with f_n, f_t, "
                         "overlap, mobilized), extended XYZ (exact float64), or a LAMMPS data file "
                         "and input with the equivalent pair_style granular law.")
@@ -264,7 +301,11 @@ def build_parser():
     ex.add_argument("--to", choices=tuple(EXPORTERS), required=True, help="target format")
     ex.add_argument("--out", default=None, help="output path (LAMMPS: prefix of .data and .in)")
     ex.set_defaults(func=cmd_export)
-    im = sub.add_parser("import", help="read extended XYZ or LAMMPS dumps into a packing file",
+    return ex
+
+
+def _import(sub, help):
+    im = sub.add_parser("import", help=help,
                         description="Build a packing file from extended XYZ positions and radii "
                         "(frictionless) or from a LAMMPS atom dump plus the contact-force dump of "
                         "the input that 'fricjam export --to lammps' writes.")
@@ -274,4 +315,44 @@ def build_parser():
     im.add_argument("--mu", type=mu_type, default=0.0, help="friction coefficient of the law (default 0)")
     im.add_argument("--out", required=True, help="packing HDF5 file to write")
     im.set_defaults(func=cmd_import)
+    return im
+
+
+#: every command: its one-line help and the function that adds its parser (built only
+#: for the command that runs, so that ``fricjam --help`` imports none of the library)
+COMMANDS = {
+    "pack": ("make jammed packings at target pressures", _pack),
+    "info": ("summarize packing files", _info),
+    "modes": ("vibrational modes of packings", _modes),
+    "dos": ("density of vibrational states", _dos),
+    "moduli": ("bulk and shear moduli by linear response", _moduli),
+    "strain": ("small-strain DEM experiment", _strain),
+    "omega-star": ("crossover frequency from the integrated-DOS collapse", _omega_star),
+    "study": ("sweeps over mu, p and realizations", _study),
+    "fit": ("refit the claims of a collected study with other windows", _fit),
+    "figures": ("the paper's figures of a collected study", _figures),
+    "report": ("one HTML page with figures, fits and provenance", _report),
+    "draw": ("picture of a packing, a trajectory frame, or a mode", _draw),
+    "export": ("write a packing as GSD, extended XYZ or LAMMPS files", _export),
+    "import": ("read extended XYZ or LAMMPS dumps into a packing file", _import),
+}
+
+
+def build_parser(command=None):
+    """The parser of every command (``command=None``), or of ``command`` alone with the others
+    listed by name and help (``""``: none, for ``fricjam --help``)."""
+    p = argparse.ArgumentParser(prog="fricjam", description="fricjam: jammed packings of "
+                                "frictional grains, and what makes them solid")
+    p.add_argument("--version", action="version", version=f"fricjam {__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+    for name, (help, add) in COMMANDS.items():
+        if command is None or name == command:
+            add(sub, help)
+        else:
+            sub.add_parser(name, help=help)
     return p
+
+
+def command_of(argv):
+    """The command named in ``argv`` (its first argument that is one), or ``""``."""
+    return next((a for a in argv if a in COMMANDS), "")

@@ -1,12 +1,9 @@
 """``fricjam modes``, ``dos``, ``moduli``, ``strain`` and ``omega-star``: the analyses of packings."""
 
-import json
 import sys
 import time
 
-import numpy as np
-
-from .common import Progress, analysis_options, load_inputs, num
+from .common import Progress, analysis_options, load_inputs, num, print_json
 
 
 def compute_modes(inputs, args):
@@ -47,8 +44,7 @@ def cmd_modes(args):
         save_modes(modes, args.out)
     rows = [m.summary() for m in modes]
     if args.json:
-        json.dump({"modes": rows, "file": args.out}, sys.stdout, indent=2)
-        print()
+        print_json({"modes": rows, "file": args.out})
         return 0
     for s in rows:
         net = s["network"]
@@ -67,6 +63,8 @@ def cmd_modes(args):
 
 
 def cmd_dos(args):
+    import numpy as np
+
     from ..analysis.dos import density_of_states
     from ..core.store import check_output_dir
     from ..viz.plotting import plot_dos, save_figure
@@ -91,8 +89,7 @@ def cmd_dos(args):
         plot_dos(states, ax=right, labels=labels, integrated=True)
         save_figure(left, args.plot)
     if args.json:
-        json.dump({"states": rows, "plot": args.plot}, sys.stdout, indent=2)
-        print()
+        print_json({"states": rows, "plot": args.plot})
         return 0
     for row in rows:
         d = np.asarray(row["density"])
@@ -120,8 +117,7 @@ def cmd_moduli(args):
         if not args.quiet:
             print(f"[moduli {k}/{len(inputs)}] {f}: {row['wall']:.2f} s", file=sys.stderr)
     if args.json:
-        json.dump({"moduli": rows}, sys.stdout, indent=2)
-        print()
+        print_json({"moduli": rows})
     else:
         print(f"{'file':<40} {'mu':>6} {'p':>9} {'z':>7} {'K':>10} {'G':>10} {'K/p^1/3':>8} "
               f"{'G/p^1/3':>8} {'G/K':>7} {'K_aff':>10} {'G_aff':>10}")
@@ -157,8 +153,7 @@ def cmd_strain(args):
     row["file"] = str(args.file)
     valid = exp.contacts_changed == 0 and exp.would_slide == 0 and lr is not None
     if args.json:
-        json.dump(row, sys.stdout, indent=2)
-        print()
+        print_json(row)
         return 0 if valid else 4
     print(f"{args.file}: mu={pk.mu} p={pk.pressure:.4g} eps={exp.eps:.3g} ({exp.steps} steps, "
           f"{exp.wall:.1f} s)")
@@ -194,6 +189,8 @@ def group_modes(modes):
 
 
 def cmd_omega_star(args):
+    import numpy as np
+
     from ..analysis.collapse import omega_star, window_scan
     from ..analysis.dos import density_of_states
     from ..analysis.spectrum import Spectrum, UnresolvedStateError
@@ -230,8 +227,7 @@ def cmd_omega_star(args):
         out["window_scan"] = jsonable({"overlaps": overlaps.tolist(), "omega_star": scan.tolist()},
                                       nonfinite="null")
     if args.json:
-        json.dump(out, sys.stdout, indent=2)
-        print()
+        print_json(out)
         return 0
     print(f"window {res.window[0]:g} < omega/omega* < {res.window[1]:g}, scale '{res.scale}', "
           f"{res.n_bootstrap} bootstrap resamples")

@@ -1,9 +1,10 @@
 """``fricjam study run|status|collect``, ``fit``, ``figures`` and ``report``."""
 
-import json
 import sys
 import time
 from pathlib import Path
+
+from .common import print_json
 
 
 def cmd_study_run(args):
@@ -38,8 +39,7 @@ def cmd_study_run(args):
         res = collect(root)
         out["report"] = str(write_report(res))  # it draws the figures
     if args.json:
-        json.dump(out, sys.stdout, indent=2)
-        print()
+        print_json(out)
     else:
         print(f"{ran} of {total} tasks run in {wall:.1f} s" +
               (f"; report: {out['report']}" if "report" in out else ""))
@@ -53,7 +53,6 @@ def cmd_study_run(args):
 
 def cmd_fit(args):
     from ..analysis.claims import fit_claims, summary, z_summary
-    from ..core.store import jsonable
     from ..studies.results import load_results
 
     res = load_results(args.root)
@@ -63,9 +62,7 @@ def cmd_fit(args):
     fits["left_out"] = res.fits.get("left_out", [])
     fits["kpm_check"] = res.fits.get("kpm_check", [])
     if args.json:
-        # strict JSON: a number that could not be computed is null
-        json.dump(jsonable(fits, nonfinite="null"), sys.stdout, indent=1, allow_nan=False)
-        print()
+        print_json(fits, indent=1)
         return 0
     print(f"N = {fits['n_system']}: the asymptotic answer of each claim (the pure windowed fit "
           "beside it)")
@@ -96,8 +93,7 @@ def cmd_study_status(args):
 
     s = status(args.root)
     if args.json:
-        json.dump(s, sys.stdout, indent=2)
-        print()
+        print_json(s)
         return 0
     print(f"study '{s['study']}': {s['tasks']} tasks")
     print(f"{'mu':>6} {'p':>9} {'done':>5} {'pending':>8} {'failed':>7}")
@@ -117,8 +113,7 @@ def cmd_study_collect(args):
            "files": ["results.parquet", "omega_star.parquet", "dos.nc", "fits.json"],
            "fits": res.fits}
     if args.json:
-        json.dump(out, sys.stdout, indent=2, default=str)
-        print()
+        print_json(out)
     else:
         print(f"collected {out['packings']} packings, omega* of {out['states']} states into "
               f"{res.root}/ ({', '.join(out['files'])})")

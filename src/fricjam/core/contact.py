@@ -1,8 +1,10 @@
 """The contact law: Hertz normal force, Mindlin tangential spring, Coulomb friction.
 
-This module is the only copy of the contact physics in fricjam.  The DEM force loop
-(:mod:`fricjam.core.forces`) and every linearisation built later (dynamical matrix, moduli) call the
-njit functions defined here.
+This module is the only copy of the contact physics in fricjam.  Its pair functions
+(:func:`hertz`, :func:`hertz_energy`, :func:`lever_arms`, :func:`tangential_update`) are plain
+Python here, so that reading a packing or its law needs no compiler; :mod:`fricjam.core.forces`
+compiles them with numba (``njit``), and the DEM force loop and every linearisation built later
+(dynamical matrix, moduli) call those compiled functions.
 
 Geometry of a contact between grains i and j (``physics.md`` section 1): ``n`` is the unit vector
 from i to j, ``t = z x n = (-n_y, n_x)``, the overlap is ``delta = R_i + R_j - r`` and the effective
@@ -43,8 +45,6 @@ from dataclasses import asdict, dataclass
 from typing import NamedTuple
 
 import numpy as np
-
-from .._jit import njit
 
 #: Tangential update rules, by name, with their kernel codes.
 TANGENTIAL = {"mindlin_rescale/force": 0, "mindlin/force": 1, "mindlin": 2}
@@ -196,7 +196,6 @@ def _as_float(name, value):
         raise ValueError(f"{name} must be a number, got {value!r}") from None
 
 
-@njit
 def hertz(delta, rstar, law):
     """Hertz normal force and stiffness of one contact.
 
@@ -219,13 +218,11 @@ def hertz(delta, rstar, law):
     return law.fn_coef * a * delta, law.kn_coef * a
 
 
-@njit
 def hertz_energy(delta, rstar, law):
     """Elastic energy (2/5) f_n delta of a Hertz contact [force * length]."""
     return 0.4 * law.fn_coef * math.sqrt(rstar * delta) * delta * delta
 
 
-@njit
 def lever_arms(ri, rj, r, delta, law):
     """Lever arms and their derivatives with respect to the centre distance r.
 
@@ -245,7 +242,6 @@ def lever_arms(ri, rj, r, delta, law):
     return r * wi, r * (1.0 - wi), wi, 1.0 - wi
 
 
-@njit
 def tangential_update(hist, a, k_t, dxi, f_n, law):
     """Advance the tangential spring of one contact by a slip increment, in place.
 

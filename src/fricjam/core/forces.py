@@ -32,7 +32,12 @@ from numba import prange
 
 from .._jit import njit, njit_parallel
 from .box import min_image
-from .contact import H_A, H_FT, H_XI, hertz, hertz_energy, lever_arms, tangential_update
+from . import contact as _law
+from .contact import H_A, H_FT, H_XI
+
+# the contact law's pair functions, compiled (their one definition is in fricjam.core.contact)
+hertz, hertz_energy, lever_arms, tangential_update = (
+    njit(f) for f in (_law.hertz, _law.hertz_energy, _law.lever_arms, _law.tangential_update))
 
 # columns of the per-pair record written into a non-empty ``table``
 (R_DELTA, R_FN, R_FT, R_KN, R_KT, R_NX, R_NY, R_R, R_LI, R_LJ, R_LAM_I, R_LAM_J,

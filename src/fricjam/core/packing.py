@@ -16,9 +16,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from . import box as _box
 from .contact import ContactLaw, mobilization
-from .contacts import evaluate_contacts
 from .network import contact_network
 from .store import atomic_write, jsonable, open_checked
 
@@ -184,7 +182,9 @@ class Packing:
 
     @property
     def area(self):
-        return _box.area(self.cell)
+        from .box import area  # (box.py holds kernels: numba is imported where it is used)
+
+        return area(self.cell)
 
     @property
     def converged(self):
@@ -207,6 +207,8 @@ class Packing:
             were modified after preparation.  (Pairs that came to overlap anew are not searched
             for here; the DEM engine's neighbour list does that.)
         """
+        from .contacts import evaluate_contacts
+
         c = evaluate_contacts(self.positions, self.radii, self.cell, law or self.law,
                               self.contact_pairs, self.contact_history, self.shape)
         if len(c) != len(self.contact_pairs) or not np.allclose(c.overlap, self.overlap,

@@ -84,6 +84,8 @@ def jsonable(obj, nonfinite="string"):
         return {k: jsonable(v, nonfinite) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [jsonable(v, nonfinite) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist(), nonfinite)
     if isinstance(obj, (np.floating, float)):
         v = float(obj)
         if math.isfinite(v):

@@ -260,7 +260,9 @@ def validate(n, mu, pressures, seed, protocol, tolerances, law=None):
         law = ContactLaw(mu=mu)
     elif not isinstance(law, ContactLaw):
         raise TypeError("law must be a ContactLaw")
-    ps = [_check_target(p) for p in np.atleast_1d(pressures)]
+    # the values as the user gave them (an error message shows -1, not np.int64(-1))
+    given = np.asarray(pressures, dtype=object).ravel().tolist() if np.ndim(pressures) else [pressures]
+    ps = [_check_target(p) for p in given]
     if not ps:
         raise ValueError("at least one pressure is needed")
     # the final box must hold a grain and its neighbours without self-interaction
