@@ -320,7 +320,16 @@ def n_delta_z(res):
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel(r"$N\,\Delta z$")
-        ax.set_ylabel(f"{_LABELS.get(claim.y, claim.y)} / x^{claim.expected:g}")
+        power = "" if claim.expected == 1 else f"^{{{claim.expected:g}}}"
+        x = _LABELS.get(claim.x, claim.x).strip("$")
+        ax.set_ylabel(f"{_LABELS.get(claim.y, claim.y)} / ${x}{power}$")
         ax.set_title(key, fontsize=8)
-    _legend(axes[-1])
+        _log_ticks(ax)
+    # one legend for every panel (each N and mu once), outside the axes
+    handles = {}
+    for ax in axes:
+        for h, label in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(label, h)
+    if handles:
+        fig.legend(list(handles.values()), list(handles), loc="outside right upper", fontsize=8)
     return fig
