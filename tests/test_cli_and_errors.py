@@ -84,6 +84,10 @@ def test_bad_api_input():
         fricjam.prepare(64, 0.5, 0.0)
     with pytest.raises(ValueError, match="pressure"):
         fricjam.prepare(64, 0.5, [1e-3, math.nan])
+    # the value as given, not its numpy form (np.int64(-1)), from a list, a tuple or an array
+    for given, shown in (([1e-3, -1], "got -1$"), ((-2,), "got -2$"), (np.array([-1.5]), "got -1.5$")):
+        with pytest.raises(ValueError, match=shown):
+            fricjam.prepare(64, 0.5, given)
     with pytest.raises(ValueError, match="mu"):
         fricjam.prepare(64, -1.0, 1e-3)
     with pytest.raises(ValueError, match="seed"):
