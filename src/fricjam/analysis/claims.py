@@ -405,6 +405,11 @@ def log_covariance(points):
     return 0.5 * (cov + cov.T)
 
 
+def _log_difference_error(cov, i, j):
+    """The error of ln y_j - ln y_i from the covariance of ln y (correlations cancel)."""
+    return math.sqrt(max(cov[i, i] + cov[j, j] - 2 * cov[i, j], 0.0))
+
+
 def _fit_cov(points, y, slope):
     """The covariance of ln y for a fit of ``points`` of the quantity ``y``: omega* of one collapse
     carries its correlations, anything else its per-state errors; the x errors are added on the
@@ -560,10 +565,8 @@ def local_slopes(x, y, e, ex=None, cov=None):
         if dl == 0:
             continue
         slope = (math.log(y[k + 1]) - math.log(y[k])) / dl
-        if cov is None:
-            dy = math.hypot(e[k] / y[k], e[k + 1] / y[k + 1])
-        else:
-            dy = math.sqrt(max(cov[k, k] + cov[k + 1, k + 1] - 2 * cov[k, k + 1], 0.0))
+        dy = (math.hypot(e[k] / y[k], e[k + 1] / y[k + 1]) if cov is None
+              else _log_difference_error(cov, k, k + 1))
         err = math.hypot(dy, slope * math.hypot(ex[k] / x[k], ex[k + 1] / x[k + 1])) / abs(dl)
         out.append({"x": math.sqrt(x[k] * x[k + 1]), "slope": slope, "error": err})
     return out
@@ -676,7 +679,7 @@ def finite_limit(states, n=None):
     decades = math.log10(hi[1] / lo[1])
     r = lo[2] / hi[2]
     cov = log_covariance([lo, hi])  # one collapse: the shifts common to both cancel in r
-    err = r * (math.sqrt(max(cov[0, 0] + cov[1, 1] - 2 * cov[0, 1], 0.0)) if cov is not None
+    err = r * (_log_difference_error(cov, 0, 1) if cov is not None
                else math.hypot(lo[3] / lo[2], hi[3] / hi[2]))
     res.update(ratio=r, ratio_error=err, decades=decades, value=r, value_error=err)
     text = f"omega*(p = {lo[1]:g}) / omega*(p = {hi[1]:g}) = {r:.3f} +- {err:.3f}"
@@ -796,9 +799,8 @@ def z_fits(states, window=Z_WINDOW, n=None):
         entry["beta_free"] = _z_form(p, [s["z"] for s in live], err)
         if mu == "0" and live:
             # z_iso(N') is each packing's own: fit z - z_iso(N') = A p^beta (0+ shares these
-            # packings, and counts Delta z from 3)
-            # (the same data and errors as the other forms, each state's own z_iso a known
-            # offset, so that their AICc compare)
+            # packings, and counts Delta z from 3), on the same data and errors as the other
+            # forms, each state's z_iso a known offset, so that their AICc compare
             z_iso = float(np.mean([s["z_iso"] for s in live]))
             entry["iso_fixed"] = _z_form(p, [s["delta_z_iso"] + z_iso for s in live], err,
                                          offset=z_iso)

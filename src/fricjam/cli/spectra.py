@@ -194,7 +194,7 @@ def cmd_omega_star(args):
     from ..analysis.collapse import omega_star, window_scan
     from ..analysis.dos import density_of_states
     from ..analysis.spectrum import Spectrum, UnresolvedStateError
-    from ..core.store import check_output_dir, jsonable
+    from ..core.store import check_output_dir
     from ..viz.plotting import plot_collapse, plot_window_scan, save_figure
 
     args.accept_modes = True
@@ -224,8 +224,7 @@ def cmd_omega_star(args):
     if args.scan_plot:
         overlaps, scan = window_scan(states, reference=res.reference, scale=scale, offset=args.offset)
         save_figure(plot_window_scan(overlaps, scan, labels), args.scan_plot)
-        out["window_scan"] = jsonable({"overlaps": overlaps.tolist(), "omega_star": scan.tolist()},
-                                      nonfinite="null")
+        out["window_scan"] = {"overlaps": overlaps, "omega_star": scan}  # print_json: NaN -> null
     if args.json:
         print_json(out)
         return 0

@@ -283,10 +283,13 @@ def _collapse(table, n, spectra, keys, kinds, early, references=None):
             left_out.extend({"n": n, "mu": keys[k][0], "pressure_target": keys[k][1],
                              "reason": "fewer than two resolved states to collapse"} for k in live)
             continue
-        _, sc = window_scan([spectra[k] for k in live], OVERLAPS, reference=res.reference)
+        # (the window scan of Fig. 2a is the collapse's own, not the exact check's)
+        sc = (None if references is not None else
+              window_scan([spectra[k] for k in live], OVERLAPS, reference=res.reference)[1])
         for pos, k in enumerate(live):
             mu, p = keys[k]
-            values[mu, p] = (res.omega_star[pos], res.error[pos], sc[pos])
+            values[mu, p] = (res.omega_star[pos], res.error[pos],
+                             None if sc is None else sc[pos])
             sub = table[(table["n"] == n) & (table["mu"] == mu) & (table["pressure_target"] == p)
                         & (table["status"] == "ok")]
             om_rows.append({"n": n, "mu": mu, "pressure_target": p,

@@ -54,10 +54,10 @@ def _panels():
 def _legend(ax):
     if ax.get_legend_handles_labels()[0]:
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
-    _log_ticks(ax)
+    log_ticks(ax)
 
 
-def _log_ticks(ax):
+def log_ticks(ax):
     """Readable log axes over a decade or two: ticks at 1, 2 and 5 times the powers of ten,
     labelled as plain numbers, no labels on the minor ticks (which would overlap)."""
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
@@ -324,7 +324,7 @@ def n_delta_z(res):
         x = _LABELS.get(claim.x, claim.x).strip("$")
         ax.set_ylabel(f"{_LABELS.get(claim.y, claim.y)} / ${x}{power}$")
         ax.set_title(key, fontsize=8)
-        _log_ticks(ax)
+        log_ticks(ax)
     # one legend for every panel (each N and mu once), outside the axes
     handles = {}
     for ax in axes:

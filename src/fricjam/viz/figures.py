@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.claims import STATEMENTS
-from .claim_figures import SHARED, _log_ticks, claim_figure, figure_name, finite_size, n_delta_z
+from .claim_figures import SHARED, log_ticks, claim_figure, figure_name, finite_size, n_delta_z
 
 #: the package's matplotlib style
 STYLE = {
@@ -95,7 +95,7 @@ def _legend(ax, **kw):
     if ax.get_legend_handles_labels()[0]:
         ax.legend(**{"loc": "upper left", "bbox_to_anchor": (1.02, 1.0), "borderaxespad": 0.0,
                      **kw})
-    _log_ticks(ax)
+    log_ticks(ax)
 
 
 def _by_state(table, col):
