@@ -156,6 +156,12 @@ def test_the_preparation_axis_of_a_study(tmp_path, capsys):
     assert "The generalized isostaticity line" in page
     for name in ("line_z", "line_distance", "n_m_mu"):
         assert (tmp_path / "figures" / f"{name}.png").exists()
+    # the spectrum near the line: the plateau ratio of each dense spectrum, its states
+    near = fits["spectrum_near_line"]
+    assert near["mobilized"] == "stick" and len(near["states"]) == 2
+    assert res.table["plateau_ratio"].notna().any()
+    assert "The spectrum near the line" in page
+    assert (tmp_path / "figures" / "omega_line.png").exists()
 
 
 @pytest.mark.parametrize("bad,needle", [(["slow"], "preparation entries must be"),

@@ -35,6 +35,30 @@ vibrational dynamics")
     ``"stick"`` (both ``variant="full"``), paired over the same packings: *consistent* when held's
     exceeds stick's by more than 3 standard errors (:func:`enhanced_dos`).
 
+**The spectrum near the line** (Henkes, van Hecke & van Saarloos, EPL 90, 14003 (2010), with
+fully mobilized contacts free to slip; :func:`spectrum_claims`, on one study's reference
+preparation, the distance ``d`` being ``z - 3 - n_m`` under slip or held, ``z - 3`` under stick
+and ``z - 4`` for frictionless packings; rules fixed before the spectra were looked at):
+
+``plateau`` ("the density of states develops a plateau as the line is approached")
+    per packing, the plateau ratio ``R``: the density of its non-zero modes below
+    ``OMEGA_LOW p^(1/6)`` over their density from there to ``PLATEAU_BAND p^(1/6)``
+    (:func:`plateau_ratio`; a flat DOS gives 1, one that vanishes below omega* much less).  Over
+    the frictional states, ``R = R0 + b d`` (weighted least squares over the state means).
+    *consistent* when ``b < -3 sigma_b`` (R grows toward the line) and ``R0 - 2 sigma >=``
+    :data:`PLATEAU_LEVEL` (flat within a factor 2 at the line); *inconsistent* when
+    ``b > 3 sigma_b`` or ``R0 + 2 sigma < PLATEAU_LEVEL``; *not resolved* otherwise.
+``mu_zero_limit`` ("the frictionless limit, singular when fully mobilized contacts are treated
+elastically, becomes smooth when they slip")
+    the smallest finite mu of the study (at most :data:`LIMIT_MU`) against the frictionless
+    packings at each common pressure ``p <= P_MAX``: the distance d and omega* (the study's
+    collapse, its whole error).  A comparison is *same* when the difference is within 3 sigma
+    and sigma is at most :data:`RESOLUTION` (d) or :data:`OMEGA_RESOLUTION` omega*(0) (omega*),
+    *different* beyond 3 sigma.  Under slip or held the claim is "smooth": *consistent* when
+    every comparison is same, *inconsistent* when one is different.  Under stick it is
+    "singular": *consistent* when every comparison is different, *inconsistent* when one is
+    same.  *Not resolved* otherwise.
+
 The literature gives these claims as statements, not numbers: the methods and figures of
 Shundyak et al. (2007) and Henkes et al. (2010) could not be read here (docs/physics.md 4.5), so no
 value of theirs is compared with.
@@ -78,10 +102,7 @@ def state_means(table):
     for (prep, n, mu, p), g in ok.groupby(["preparation", "n", "mu", "pressure_target"], sort=False):
         d = g["z"] - 3.0 - g["n_m_cap"]
         k = len(g)
-
-        def sem(x):
-            return float(x.std(ddof=1) / math.sqrt(k)) if k > 1 else math.nan
-
+        sem = _sem
         # inf (none on the cap at 1e-6, some at 1e-2) is stored as null: counted as not sharp
         spread = g["mobilized_spread"].astype(float).fillna(math.inf)
         rows.append({"preparation": prep, "n": int(n), "mu": mu, "pressure_target": float(p),
@@ -94,10 +115,30 @@ def state_means(table):
     return rows
 
 
+def _sem(x):
+    """Standard error of the mean of a sample (NaN below 2 values)."""
+    x = np.asarray(x, dtype=float)
+    return float(x.std(ddof=1) / math.sqrt(len(x))) if len(x) > 1 else math.nan
+
+
 def _spread_max():
     from ..core.network import MOBILIZED_SPREAD_MAX
 
     return MOBILIZED_SPREAD_MAX
+
+
+def _line_fit(x, y, e):
+    """Weighted least squares of ``y = c0 + c1 x``: ``(c0, c1, c0_error, c1_error, chi2 / dof)``,
+    errors scaled by sqrt(chi2 / dof) where it exceeds 1 (None for chi2 / dof without dof)."""
+    basis = np.column_stack([np.ones_like(x), x])
+    coef, *_ = np.linalg.lstsq(basis / e[:, None], y / e, rcond=None)
+    cov = np.linalg.inv((basis / e[:, None]).T @ (basis / e[:, None]))
+    dof = len(y) - 2
+    chi2 = float(np.sum(((y - basis @ coef) / e) ** 2))
+    scale = max(1.0, chi2 / dof) if dof > 0 else 1.0
+    err = np.sqrt(np.diag(cov) * scale)
+    return float(coef[0]), float(coef[1]), float(err[0]), float(err[1]), \
+        (chi2 / dof if dof > 0 else None)
 
 
 def fit_distance(states):
@@ -115,18 +156,11 @@ def fit_distance(states):
            "chi2_dof": None}
     if len(states) < MIN_STATES:
         return out
-    x = np.array([s["pressure"] for s in states]) ** EXPONENT
-    y = np.array([s["distance"] for s in states])
-    e = np.array([s["distance_error"] for s in states])
-    a = np.column_stack([np.ones_like(x), x]) / e[:, None]
-    coef, *_ = np.linalg.lstsq(a, y / e, rcond=None)
-    cov = np.linalg.inv(a.T @ a)
-    dof = len(y) - 2
-    chi2 = float(np.sum(((y - np.column_stack([np.ones_like(x), x]) @ coef) / e) ** 2))
-    scale = max(1.0, chi2 / dof) if dof > 0 else 1.0
-    err = np.sqrt(np.diag(cov) * scale)
-    out.update({"d0": float(coef[0]), "d0_error": float(err[0]), "a": float(coef[1]),
-                "a_error": float(err[1]), "chi2_dof": chi2 / dof if dof > 0 else None})
+    d0, a, d0_err, a_err, chi2_dof = _line_fit(
+        np.array([s["pressure"] for s in states]) ** EXPONENT,
+        np.array([s["distance"] for s in states]),
+        np.array([s["distance_error"] for s in states]))
+    out.update({"d0": d0, "d0_error": d0_err, "a": a, "a_error": a_err, "chi2_dof": chi2_dof})
     return out
 
 
@@ -260,3 +294,197 @@ def enhanced_dos(stick, held):
     verdict = ("consistent" if mean > 3 * err else "inconsistent" if mean < -3 * err
                else "not resolved")
     return {"difference": mean, "error": err, "packings": k, "verdict": verdict}
+
+
+#: the upper edge of the plateau ratio's reference band, in omega / p^(1/6)
+PLATEAU_BAND = 4 * OMEGA_LOW
+#: the plateau ratio at the line that counts as a plateau: flat within a factor 2
+PLATEAU_LEVEL = 0.5
+#: the largest mu taken as approaching the frictionless limit
+LIMIT_MU = 0.01
+#: largest relative error of an omega* comparison for "same"
+OMEGA_RESOLUTION = 0.15
+#: the treatments whose fully mobilized contacts leave the tangential spring
+_FREE = ("slip", "held")
+
+
+def plateau_ratio(modes, pressure):
+    """The density of a packing's non-zero vibrational modes below ``OMEGA_LOW p^(1/6)`` over
+    their density from there to ``PLATEAU_BAND p^(1/6)``: 1 for a flat DOS, small where the DOS
+    vanishes below omega*.  Zero modes (the translations, floppy modes under slip) are left out,
+    being counted apart; of a non-symmetric matrix, modes enter by the real part of their
+    eigenvalue and unstable ones (below zero) are left out.
+
+    Parameters
+    ----------
+    modes : fricjam.analysis.modes.Modes
+        A complete (dense) spectrum.
+    pressure : float
+
+    Returns
+    -------
+    float
+        NaN when the reference band holds no mode.
+    """
+    if not modes.complete:
+        raise ValueError(f"the plateau ratio needs the whole spectrum (a dense solve), got "
+                         f"method {modes.method!r}")
+    omega = modes.frequencies[~modes.zero] / pressure ** (1.0 / 6.0)
+    low = np.count_nonzero((omega > 0) & (omega < OMEGA_LOW)) / OMEGA_LOW
+    band = np.count_nonzero((omega >= OMEGA_LOW) & (omega < PLATEAU_BAND)) / (PLATEAU_BAND - OMEGA_LOW)
+    return float(low / band) if band else math.nan
+
+
+def line_distance(table, mobilized):
+    """The distance of each row from its isostatic line: ``z - 3 - n_m`` (n_m on the cap) under
+    slip or held, ``z - 3`` under stick, ``z - 4`` for frictionless packings (mu = 0).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Rows with ``mu``, ``z`` and ``n_m_cap``.
+    mobilized : str
+        The study's treatment of fully mobilized contacts.
+
+    Returns
+    -------
+    pandas.Series
+    """
+    frictional = table["z"] - 3.0
+    if mobilized in _FREE:
+        frictional = frictional - table["n_m_cap"]
+    return frictional.where(table["mu"] != "0", table["z"] - 4.0)
+
+
+def spectrum_states(table, omega_table, mobilized):
+    """Per (n, mu, p target) of a study's reference rows: the distance from the line, the plateau
+    ratio and omega* (the study's collapse, its whole error), means and standard errors.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The reference rows, with the ``plateau_ratio`` column of the collection.
+    omega_table : pandas.DataFrame
+        The study's omega* table.
+    mobilized : str
+
+    Returns
+    -------
+    list of dict
+    """
+    ok = table[table["status"].isin(STATIC) & (table["mu"] != "inf")].copy()
+    if "n_m_cap" not in ok or "plateau_ratio" not in ok:
+        return []
+    ok["distance"] = line_distance(ok, mobilized)
+    omega = {(int(r.n), r.mu, float(r.pressure_target)): (r.omega_star, r.error)
+             for r in omega_table.itertuples()} if len(omega_table) else {}
+    rows = []
+    for (n, mu, p), g in ok.groupby(["n", "mu", "pressure_target"], sort=False):
+        d, r = g["distance"].dropna(), g["plateau_ratio"].dropna()
+        w, w_err = omega.get((int(n), mu, float(p)), (math.nan, math.nan))
+        rows.append({"n": int(n), "mu": mu, "pressure_target": float(p),
+                     "pressure": float(g["pressure"].mean()), "packings": len(g),
+                     "distance": float(d.mean()) if len(d) else math.nan,
+                     "distance_error": _sem(d), "plateau": float(r.mean()) if len(r) else math.nan,
+                     "plateau_error": _sem(r), "omega_star": float(w), "omega_star_error": float(w_err)})
+    return rows
+
+
+def plateau_claim(states):
+    """The ``plateau`` rule of the module docstring on :func:`spectrum_states` rows.
+
+    Returns
+    -------
+    dict
+        ``R0``, ``R0_error``, ``b``, ``b_error``, ``chi2_dof``, ``states``, ``verdict``, and
+        ``trend``: the sign of b alone (R grows toward the line), beside the verdict.
+    """
+    use = [s for s in states if s["mu"] not in ("0", "0+") and np.isfinite(s["plateau"])
+           and np.isfinite(s["distance"]) and np.isfinite(s["plateau_error"])
+           and s["plateau_error"] > 0]
+    out = {"states": len(use), "R0": None, "R0_error": None, "b": None, "b_error": None,
+           "chi2_dof": None, "verdict": "not resolved", "trend": "not resolved",
+           "level": PLATEAU_LEVEL}
+    if len(use) < MIN_STATES:
+        return out
+    r0, b, r0_err, b_err, chi2_dof = _line_fit(np.array([s["distance"] for s in use]),
+                                               np.array([s["plateau"] for s in use]),
+                                               np.array([s["plateau_error"] for s in use]))
+    out.update({"R0": r0, "R0_error": r0_err, "b": b, "b_error": b_err, "chi2_dof": chi2_dof,
+                "trend": "consistent" if b < -3 * b_err else
+                "inconsistent" if b > 3 * b_err else "not resolved"})
+    if b < -3 * b_err and r0 - 2 * r0_err >= PLATEAU_LEVEL:
+        out["verdict"] = "consistent"
+    elif b > 3 * b_err or r0 + 2 * r0_err < PLATEAU_LEVEL:
+        out["verdict"] = "inconsistent"
+    return out
+
+
+def _comparison(a, a_err, b, b_err, resolution):
+    """``same``, ``different`` or ``unresolved`` for two values with their errors."""
+    diff, err = a - b, math.hypot(a_err, b_err)
+    if not (np.isfinite(diff) and np.isfinite(err)):
+        return diff, err, "unresolved"
+    if abs(diff) > 3 * err:
+        return diff, err, "different"
+    return diff, err, ("same" if err <= resolution else "unresolved")
+
+
+def zero_limit_claim(states, mobilized):
+    """The ``mu_zero_limit`` rule of the module docstring on :func:`spectrum_states` rows.
+
+    Returns
+    -------
+    dict
+        ``claim`` ("smooth" or "singular"), ``mu`` (the smallest finite mu compared),
+        ``comparisons`` (per pressure and quantity: difference, error, outcome), ``verdict``.
+    """
+    claim = "smooth" if mobilized in _FREE else "singular"
+    finite = sorted({s["mu"] for s in states if s["mu"] not in ("0", "0+")}, key=float)
+    out = {"claim": claim, "mu": None, "comparisons": [], "verdict": "not resolved"}
+    if not finite or float(finite[0]) > LIMIT_MU:
+        return out
+    mu = out["mu"] = finite[0]
+    at = {(s["mu"], s["pressure_target"]): s for s in states}
+    for p in sorted({s["pressure_target"] for s in states if s["mu"] == "0"}):
+        a, b = at.get((mu, p)), at.get(("0", p))
+        if a is None or p > P_MAX:
+            continue
+        for key, resolution in (("distance", RESOLUTION),
+                                ("omega_star", OMEGA_RESOLUTION * b["omega_star"])):
+            diff, err, outcome = _comparison(a[key], a[key + "_error"], b[key], b[key + "_error"],
+                                             resolution)
+            out["comparisons"].append({"pressure_target": p, "quantity": key, "value": a[key],
+                                       "frictionless": b[key], "difference": diff, "error": err,
+                                       "outcome": outcome})
+    outcomes = [c["outcome"] for c in out["comparisons"]]
+    expected, contrary = ("same", "different") if claim == "smooth" else ("different", "same")
+    if outcomes and all(o == expected for o in outcomes):
+        out["verdict"] = "consistent"
+    elif contrary in outcomes:
+        out["verdict"] = "inconsistent"
+    return out
+
+
+def spectrum_claims(table, omega_table, mobilized):
+    """The claims on the spectrum near the line (module docstring) of one study.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The reference rows, with ``plateau_ratio``.
+    omega_table : pandas.DataFrame
+    mobilized : str
+        The study's treatment of fully mobilized contacts.
+
+    Returns
+    -------
+    dict
+        ``{"mobilized", "states", "plateau", "mu_zero_limit", "rules"}``.
+    """
+    states = spectrum_states(table, omega_table, mobilized)
+    return {"mobilized": mobilized, "states": states, "plateau": plateau_claim(states),
+            "mu_zero_limit": zero_limit_claim(states, mobilized),
+            "rules": {"omega_low": OMEGA_LOW, "plateau_band": PLATEAU_BAND,
+                      "plateau_level": PLATEAU_LEVEL, "limit_mu": LIMIT_MU, "p_max": P_MAX,
+                      "resolution": RESOLUTION, "omega_resolution": OMEGA_RESOLUTION}}

@@ -63,6 +63,7 @@ def cmd_fit(args):
     fits["kpm_check"] = res.fits.get("kpm_check", [])
     fits["isostaticity"] = res.fits.get("isostaticity")
     fits["generalized_line"] = res.fits.get("generalized_line")
+    fits["spectrum_near_line"] = res.fits.get("spectrum_near_line")
     if args.json:
         print_json(fits, indent=1)
         return 0
@@ -87,7 +88,33 @@ def cmd_fit(args):
         _columns(["claim", "window", "result", "claimed", "verdict"],
                  [[r["key"], r["window"], r["result"], r["claimed"], r["verdict"]]
                   for r in summary(fits["generalized_line"])])
+    if fits["spectrum_near_line"] and fits["spectrum_near_line"]["states"]:
+        _print_spectrum_near_line(fits["spectrum_near_line"])
     return 0
+
+
+def _print_spectrum_near_line(near):
+    """The plateau and the mu -> 0 limit (Henkes et al. 2010) of ``fricjam fit``."""
+    from ..analysis.claims import pm
+
+    rules, pl, lim = near["rules"], near["plateau"], near["mu_zero_limit"]
+    print(f"\nthe spectrum near the line (fully mobilized contacts: {near['mobilized']}); "
+          f"R = DOS below {rules['omega_low']:g} over DOS from there to {rules['plateau_band']:g} "
+          "(omega / p^(1/6))")
+    _columns(["N", "mu", "p", "packings", "d", "R", "omega*"],
+             [[s["n"], s["mu"], f"{s['pressure_target']:g}", s["packings"],
+               pm(s["distance"], s["distance_error"], 4), pm(s["plateau"], s["plateau_error"], 3),
+               pm(s["omega_star"], s["omega_star_error"], 3)] for s in near["states"]])
+    if pl["R0"] is not None:
+        print(f"plateau: R = R0 + b d over {pl['states']} states: R0 = {pm(pl['R0'], pl['R0_error'], 3)}"
+              f" (a plateau: >= {pl['level']:g}), b = {pm(pl['b'], pl['b_error'], 3)} "
+              f"(trend {pl['trend']}): {pl['verdict']}")
+    if lim["comparisons"]:
+        print(f"mu -> 0: mu = {lim['mu']} against mu = 0, claim {lim['claim']}: {lim['verdict']}")
+        _columns(["p", "quantity", "mu = " + lim["mu"], "mu = 0", "difference", "outcome"],
+                 [[f"{c['pressure_target']:g}", c["quantity"], pm(c["value"], None, 4),
+                   pm(c["frictionless"], None, 4), pm(c["difference"], c["error"], 4), c["outcome"]]
+                  for c in lim["comparisons"]])
 
 
 def _print_isostaticity(iso):

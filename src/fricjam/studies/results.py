@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.dos import BIN_WIDTH
-from ..analysis.isostaticity import STATIC
+from ..analysis.isostaticity import STATIC, plateau_ratio, spectrum_claims
 
 IDOS_GRID = np.geomspace(1e-3, 20.0, 400)
 OVERLAPS = np.geomspace(1.5, 8.0, 10)
@@ -102,7 +102,10 @@ def collect(root):
                          f"{study['preparation'][0]!r} yet")
     sizes = sorted(int(v) for v in table["n"].unique())
     per_n = [_collect_size(root, study, table, n) for n in sizes]
-    top = max(max(t for t, _, _ in per_n), BIN_WIDTH)
+    ratios = {t: r for *_, ratios_n in per_n for t, r in ratios_n.items()}
+    for rows in (table, full):  # of the reference rows, whose spectra are collected
+        rows["plateau_ratio"] = rows["task"].map(ratios).astype(float)
+    top = max(max(t for t, *_ in per_n), BIN_WIDTH)
     edges = BIN_WIDTH * np.arange(int(math.ceil(top / BIN_WIDTH)) + 2)
     mus, ps = study["mu"], study["pressure"]
     dims = (len(sizes), len(mus), len(ps))
@@ -112,7 +115,7 @@ def collect(root):
               "omega_star_error": np.full(dims, np.nan),
               "omega_star_scan": np.full(dims + (len(OVERLAPS),), np.nan)}
     left_out, om_rows, check = [], [], []
-    for a, (n, (_, pooled, result)) in enumerate(zip(sizes, per_n)):
+    for a, (n, (_, pooled, result, _)) in enumerate(zip(sizes, per_n)):
         for (mu, p), d in pooled.items():
             i, j = mus.index(mu), ps.index(p)
             arrays["dos"][a, i, j] = d.histogram(bins=edges)[1]
@@ -148,6 +151,7 @@ def collect(root):
     fits["left_out"] = left_out
     fits["kpm_check"] = check
     fits["isostaticity"] = _isostaticity(full, study)
+    fits["spectrum_near_line"] = spectrum_claims(table, omega_table, _mobilized(study))
     with atomic_write(root / "results.parquet") as tmp:
         _ordered(full, study).to_parquet(tmp, index=False)
     with atomic_write(root / "omega_star.parquet") as tmp:
@@ -235,7 +239,8 @@ def _collect_size(root, study, table, n):
     as the check of the KPM omega* (``check`` rows).
 
     Returns ``(top, pooled, (omega rows, left out, {(mu, p): (omega*, error, scan)}, check
-    rows))``.
+    rows), {task: plateau ratio})`` (:func:`fricjam.analysis.isostaticity.plateau_ratio`, of the
+    dense spectra).
     """
     from ..analysis.dos import density_of_states
     from ..analysis.spectrum import Spectrum, UnresolvedStateError
@@ -244,10 +249,13 @@ def _collect_size(root, study, table, n):
     from ..analysis.dos import KPMDensity
 
     primary, exact, kinds, keys, pooled, early, top = [], [], [], [], {}, [], 0.0
+    pressure, ratios = table.set_index("task")["pressure"], {}
     for mu, p, tasks in _states(study, table, n):
         if not tasks:
             continue
         files = [load_modes(root / "tasks" / t / "modes.h5") for t in tasks]
+        ratios.update({t: plateau_ratio(f[0], pressure[t]) for t, f in zip(tasks, files)
+                       if f[0].complete})
         d = density_of_states([f[0] for f in files])
         pooled[mu, p] = d
         top = max(top, float(d.range_top))
@@ -286,7 +294,7 @@ def _collect_size(root, study, table, n):
                           "exact": e["omega_star"], "exact_error": e["fit_error"],
                           "difference_sigmas": (r["omega_star"] - e["omega_star"]) / sig
                           if sig > 0 else None})
-    return top, pooled, (rows, left_out, values, check)
+    return top, pooled, (rows, left_out, values, check), ratios
 
 
 def _collapse(table, n, spectra, keys, kinds, early, references=None):
@@ -388,13 +396,18 @@ def _generalized_line(table, omega_table, study):
     for the stick treatment, whose isostatic reference stays z = 3."""
     from ..analysis.claims import fit_claims
 
-    if study.get("analysis", {}).get("mobilized", "stick") == "stick" or "n_m_cap" not in table:
+    if _mobilized(study) == "stick" or "n_m_cap" not in table:
         return None
     moved = table.copy()
     frictional = moved["mu"] != "0"
     # rows without the count (tasks of fricjam before it) have no distance: left out
     moved.loc[frictional, "delta_z"] = (moved["z"] - 3.0 - moved["n_m_cap"])[frictional]
     return fit_claims(moved, omega_table)
+
+
+def _mobilized(study):
+    """The study's treatment of fully mobilized contacts."""
+    return study.get("analysis", {}).get("mobilized", "stick")
 
 
 def _errors(w):

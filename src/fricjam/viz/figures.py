@@ -149,6 +149,8 @@ def make_figures(results, out=None, formats=("png", "pdf")):
                 save(name, fig)
         for name, fig in line_figures(res.fits.get("isostaticity"), _COLORS).items():
             save(name, fig)
+        for name, fig in spectrum_figures(res.fits.get("spectrum_near_line"), _COLORS).items():
+            save(name, fig)
     written += list(pictures(res, out).values())
     return written
 
@@ -158,6 +160,13 @@ def line_figures(iso, colors):
     from .isostaticity_figures import line_figures as draw
 
     return draw(iso, colors, _legend)
+
+
+def spectrum_figures(near, colors):
+    """The figures of the spectrum near the line (:mod:`fricjam.viz.isostaticity_figures`)."""
+    from .isostaticity_figures import spectrum_figures as draw
+
+    return draw(near, colors, _legend)
 
 
 def _mus(res, frictional=None):

@@ -1,6 +1,7 @@
 """Figures of the generalized isostaticity line (:mod:`fricjam.analysis.isostaticity`): z against p
 with the line z_iso^m = 3 + n_m per mu and preparation, the distance from the line against p with
-its fits, and n_m against mu at the lowest pressure."""
+its fits, and n_m against mu at the lowest pressure; of the spectrum near the line, omega* and the
+plateau ratio against the distance from the line."""
 
 import numpy as np
 
@@ -90,4 +91,54 @@ def line_figures(iso, colors, legend):
                     [r["n_m_error"] for r in low], marker=m, fillstyle=fill, color="0.2",
                     label=f"{prep}, p = {p0:g}")
     figs["n_m_mu"] = _finish(fig, ax, "mu", "n_m (mobilized contacts per grain)", legend)
+    return figs
+
+
+#: the distance from the line, per treatment of fully mobilized contacts
+_DISTANCE = {"stick": "z - 3 (z - 4 at mu = 0)", "slip": "z - 3 - n_m (z - 4 at mu = 0)",
+             "held": "z - 3 - n_m (z - 4 at mu = 0)"}
+
+
+def spectrum_figures(near, colors, legend):
+    """omega* and the plateau ratio against the distance from the line, per mu, as
+    ``{"omega_line": Figure, "plateau_line": Figure}`` (empty without states).
+
+    Parameters
+    ----------
+    near : dict
+        :func:`fricjam.analysis.isostaticity.spectrum_claims` (``fits.json["spectrum_near_line"]``).
+    colors, legend
+        As :func:`line_figures`.
+    """
+    from matplotlib.figure import Figure
+
+    if not near or not near["states"]:
+        return {}
+    mus = list(dict.fromkeys(s["mu"] for s in near["states"]))
+    xlabel = _DISTANCE.get(near["mobilized"], "distance from the line")
+    figs = {}
+    for name, key, ylabel in (("omega_line", "omega_star", "omega* / p^(1/6)"),
+                              ("plateau_line", "plateau", "R (DOS below 0.1 over 0.1 to 0.4)")):
+        fig = Figure(layout="constrained")
+        ax = fig.add_subplot()
+        for k, mu in enumerate(mus):
+            rows = [s for s in near["states"] if s["mu"] == mu and s[key] is not None
+                    and s["distance"] is not None and np.isfinite(s[key])]
+            if rows:
+                ax.errorbar([r["distance"] for r in rows], [r[key] for r in rows],
+                            [r[key + "_error"] for r in rows], [r["distance_error"] for r in rows],
+                            marker="o" if mu != "0" else "s", ls="none",
+                            color=colors[k % len(colors)], label=f"mu = {mu}")
+        pl = near["plateau"]
+        if key == "plateau" and pl["R0"] is not None:
+            x = np.linspace(0.0, max(s["distance"] for s in near["states"]
+                                     if s["distance"] is not None), 50)
+            ax.plot(x, pl["R0"] + pl["b"] * x, color="0.3", lw=1, label="R0 + b d")
+            ax.axhline(pl["level"], color="0.6", lw=0.8, ls=":")
+        ax.set_xlim(left=0.0)
+        ax.set_ylim(bottom=0.0)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        legend(ax, fontsize="small")
+        figs[name] = fig
     return figs

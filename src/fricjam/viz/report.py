@@ -29,6 +29,13 @@ FIGURE_CAPTIONS = {
                      "to 0 as p -> 0.",
     "n_m_mu": "Fully mobilized contacts per grain n_m (on the cap to 1e-6) against mu at the "
               "lowest pressure of each preparation.",
+    "omega_line": "omega* (the study's collapse) against the distance from the isostatic line "
+                  "of the study's treatment of fully mobilized contacts, per mu (squares: the "
+                  "frictionless packings, z - 4); Henkes et al. (2010) find one line through 0 "
+                  "for all mu when mobilized contacts slip.",
+    "plateau_line": "The plateau ratio R (the DOS below 0.1 p^(1/6) over the DOS from there to "
+                    "0.4 p^(1/6), zero modes left out) against the distance from the line, with the "
+                    "fit R0 + b d; a plateau at the line is R0 >= 0.5 (dotted).",
     "fig1a": "z (rattlers removed) against p^(1/3) per mu, with z_J + A p^(1/3) on p <= 1e-3 "
              "(paper Fig. 1a).",
     "fig1b": "The DOS at mu = 0 per pressure, omega scaled by p^(1/6) (paper Fig. 1b).",
@@ -285,6 +292,38 @@ def _generalized(fits):
             f"line).</p>{_answers_table(g)}")
 
 
+def _spectrum_near_line(fits, figs):
+    """The plateau and the mu -> 0 limit (:func:`fricjam.analysis.isostaticity.spectrum_claims`)."""
+    near = fits.get("spectrum_near_line")
+    if not near or not near["states"]:
+        return ""
+    pl, lim, r = near["plateau"], near["mu_zero_limit"], near["rules"]
+    comparisons = "".join(
+        f"<tr><td>{c['pressure_target']:g}</td><td>{_e(c['quantity'])}</td>"
+        f"<td>{pm(c['value'], None, 4)}</td><td>{pm(c['frictionless'], None, 4)}</td>"
+        f"<td>{pm(c['difference'], c['error'], 4)}</td><td>{_e(c['outcome'])}</td></tr>"
+        for c in lim["comparisons"])
+    imgs = "".join(f"<figure>{img}<figcaption>{_e(FIGURE_CAPTIONS[n])}</figcaption></figure>"
+                   for n in ("omega_line", "plateau_line") if (img := _image(figs, n)))
+    plateau = ("" if pl["R0"] is None else
+               f"<p>Plateau (fully mobilized contacts: {_e(near['mobilized'])}): R = R0 + b d over "
+               f"{pl['states']} states, R0 = {pm(pl['R0'], pl['R0_error'], 3)}, b = "
+               f"{pm(pl['b'], pl['b_error'], 3)} (R grows toward the line: {_verdict(pl['trend'])}); "
+               f"a plateau at the line needs R0 &gt;= {pl['level']:g} at 2 sigma: "
+               f"{_verdict(pl['verdict'])}.</p>")
+    limit = ("" if not comparisons else
+             f"<table><caption>mu = {_e(lim['mu'])} against the frictionless packings: the limit "
+             f"is {_e(lim['claim'])} under {_e(near['mobilized'])}: {_verdict(lim['verdict'])}"
+             f"</caption><tr><th>p</th><th>quantity</th><th>mu = {_e(lim['mu'])}</th><th>mu = 0</th>"
+             f"<th>difference</th><th>outcome</th></tr>{comparisons}</table>")
+    return (f"<h2>The spectrum near the line</h2><p>Henkes, van Hecke &amp; van Saarloos, EPL 90, "
+            f"14003 (2010): a plateau in the DOS as the line is approached, and a smooth mu -&gt; 0 "
+            f"limit when fully mobilized contacts slip (singular when they stick).  R: the DOS "
+            f"below {r['omega_low']:g} p^(1/6) over that from there to {r['plateau_band']:g} "
+            f"p^(1/6); the rules are those of <code>fricjam.analysis.isostaticity</code>, fixed "
+            f"before the spectra were looked at.</p>{plateau}{limit}{imgs}")
+
+
 def _kpm_check(fits):
     rows = fits.get("kpm_check") or []
     if not rows:
@@ -344,7 +383,7 @@ fixed before the data.</p>{_answers_table(fits)}
 {_claim_sections(fits, figs)}
 <h2>Contact number per mu</h2>{_z_table(fits)}
 {_finite_size(fits, figs)}
-{_isostaticity(fits, figs)}{_generalized(fits)}
+{_isostaticity(fits, figs)}{_generalized(fits)}{_spectrum_near_line(fits, figs)}
 <h2>The omega* collapse</h2>{_reason_counts(fits.get('left_out'))}{_kpm_check(fits)}
 <h2>The paper's figures</h2><div class="gallery">{gallery}</div>
 <h2>Packings at the lowest pressure</h2>
