@@ -1,12 +1,14 @@
 #!/usr/bin/env python3
-"""The seed paper's expectation for contacts held at the Coulomb threshold: an enhanced DOS at low
+"""The DOS of gentle packings under the three treatments of a fully mobilized contact, and the
+seed paper's expectation for contacts held at the Coulomb threshold: an enhanced DOS at low
 frequency (issue 28).  For the gentle packings of a study at one pressure, the fraction of modes
-below ``OMEGA_LOW p^(1/6)`` under ``mobilized="held"`` against ``"stick"`` (both
-``variant="full"``, the same packings), with the verdict of
-:func:`fricjam.analysis.isostaticity.enhanced_dos` per mu, and the floppy, negative and complex
-modes of each treatment.
+below ``OMEGA_LOW p^(1/6)`` under ``mobilized="held"`` against ``"stick"`` (``variant="full"``
+for all three, the same packings), with the verdict of
+:func:`fricjam.analysis.isostaticity.enhanced_dos` per mu; the floppy, negative and complex modes
+and the plateau ratio of each treatment; with ``--figure``, the DOS of the three, one panel per mu.
 
-    python benchmarks/held_dos.py /work/runs/mobilization --pressure 1e-4 --per-mu 2
+    python benchmarks/held_dos.py /work/runs/mobilization --pressure 1e-4 --per-mu 2 \
+        --figure docs/results/mobilization_dos.png
 """
 
 import argparse
@@ -15,7 +17,10 @@ import time
 from pathlib import Path
 
 import fricjam
-from fricjam.analysis.isostaticity import OMEGA_LOW, enhanced_dos, low_frequency_fraction
+from fricjam.analysis.isostaticity import (OMEGA_LOW, enhanced_dos, low_frequency_fraction,
+                                           plateau_ratio)
+
+TREATMENTS = ("stick", "slip", "held")
 
 
 def main():
@@ -24,6 +29,7 @@ def main():
     ap.add_argument("--pressure", type=float, default=1e-4)
     ap.add_argument("--per-mu", type=int, default=2)
     ap.add_argument("--preparation", default="gentle")
+    ap.add_argument("--figure", help="write the DOS of the three treatments here (PNG)")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
     root = Path(a.root)
@@ -33,21 +39,26 @@ def main():
     out = {"pressure": a.pressure, "omega_low": OMEGA_LOW, "mu": {}}
     for mu in sorted({r["mu"] for r in rows}, key=float):
         mine = sorted((r for r in rows if r["mu"] == mu), key=lambda r: r["realization"])[:a.per_mu]
-        fracs = {"stick": [], "held": []}
-        counts = {"stick": [], "held": []}
+        fracs, counts, ratios, scaled = ({t: [] for t in TREATMENTS} for _ in range(4))
         t = time.perf_counter()
         for r in mine:
             pk = fricjam.load_packing(root / "packings" / f"{r['packing']}.h5")
-            for treatment in ("stick", "held"):
+            for treatment in TREATMENTS:
                 m = fricjam.vibrational_modes(pk, "full", mobilized=treatment, mobilized_tol=1e-6)
                 fracs[treatment].append(low_frequency_fraction(m, pk.pressure))
+                ratios[treatment].append(plateau_ratio(m, pk.pressure))
+                scaled[treatment] += (m.vibrational() / pk.pressure ** (1 / 6)).tolist()
                 s = m.summary()
                 counts[treatment].append({k: s[k] for k in ("floppy_modes", "negative_modes",
                                                            "complex_modes")})
-        out["mu"][mu] = {"fractions": fracs, "modes": counts, **enhanced_dos(fracs["stick"], fracs["held"]),
+        out["mu"][mu] = {"fractions": fracs, "plateau_ratios": ratios, "modes": counts,
+                         "scaled_omega": scaled, **enhanced_dos(fracs["stick"], fracs["held"]),
                          "wall": time.perf_counter() - t}
+    if a.figure:
+        draw(out, a.figure)
     if a.json:
-        print(json.dumps(out, indent=1))
+        print(json.dumps({**out, "mu": {mu: {k: v for k, v in r.items() if k != "scaled_omega"}
+                                        for mu, r in out["mu"].items()}}, indent=1))
         return
     print(f"p = {a.pressure:g}: fraction of modes below {OMEGA_LOW} p^(1/6), held against stick")
     for mu, r in out["mu"].items():
@@ -55,6 +66,37 @@ def main():
         print(f"  mu = {mu:5s} stick {r['fractions']['stick']}  held {r['fractions']['held']}  "
               f"difference {r['difference']:.4f} +- {err}  {r['verdict']}  "
               f"held modes {r['modes']['held']}  ({r['wall']:.0f} s)")
+        print(f"           plateau ratio " + "  ".join(
+            f"{t} {sum(r['plateau_ratios'][t]) / len(r['plateau_ratios'][t]):.3f}" for t in TREATMENTS))
+
+
+def draw(out, path):
+    """The DOS (omega / p^(1/6), bins of 0.05, modes per packing per unit scaled frequency) under
+    each treatment, one panel per mu; floppy modes (omega = 0) counted in the legend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    mus = list(out["mu"])
+    fig, axes = plt.subplots(1, len(mus), figsize=(3.2 * len(mus), 3.0), sharey=True,
+                             layout="constrained")
+    bins = np.arange(0.0, 3.0 + 1e-9, 0.05)
+    for ax, mu in zip(np.atleast_1d(axes), mus):
+        r = out["mu"][mu]
+        k = len(r["fractions"]["stick"])
+        for treatment, style in zip(TREATMENTS, ("-", "--", ":")):
+            w = np.asarray(r["scaled_omega"][treatment])
+            floppy = sum(c["floppy_modes"] for c in r["modes"][treatment]) / k
+            hist, _ = np.histogram(w[w > 1e-6], bins=bins)
+            ax.stairs(hist / (k * 0.05), bins, ls=style, label=f"{treatment} ({floppy:.1f} floppy)")
+        ax.set_title(f"mu = {mu}", fontsize="medium")
+        ax.set_xlabel("omega / p^(1/6)")
+        ax.legend(fontsize="x-small", frameon=False)
+    np.atleast_1d(axes)[0].set_ylabel("modes per packing per unit omega / p^(1/6)")
+    fig.suptitle(f"gentle packings, N = 1000, p = {out['pressure']:g}", fontsize="medium")
+    fig.savefig(path, dpi=120)
 
 
 if __name__ == "__main__":

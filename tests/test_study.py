@@ -229,6 +229,12 @@ def test_presets_are_valid():
     assert len(quick.tasks()) == 104 and quick.n == 1024 and quick.count(1024, 1e-6) == 8
     assert paper.n == 1000 and paper.realizations == 20 and "0+" in paper.mu and "inf" in paper.mu
     assert len({t.id for t in paper.tasks()}) == len(paper.tasks())
+    # the spectrum presets analyse the mobilization preset's gentle packings (and each other's)
+    made = {t.packing_id for t in load_study("mobilization").tasks()}
+    slip, limit = load_study("mobilization-slip"), load_study("mobilization-limit")
+    assert load_study("mobilization").realizations == 8 and slip.analysis["mobilized"] == "slip"
+    assert {t.packing_id for t in slip.tasks() if t.mu not in ("0", "0.001")} <= made
+    assert {t.packing_id for t in limit.tasks()} <= {t.packing_id for t in slip.tasks()} | made
 
 
 def _toml(d):
@@ -365,3 +371,26 @@ def test_above_the_dense_limit_omega_star_is_kpm_with_the_exact_check(tmp_path, 
     for r in check:
         assert abs(r["difference_sigmas"]) < 3, r
         assert abs(r["kpm"] / r["exact"] - 1) < 0.1, r
+
+
+def test_a_second_study_of_the_same_packings_shares_them(tiny, tmp_path, capsys, monkeypatch):
+    """``--packings``: a study of the tiny study's packings under another treatment links to
+    its packings/ and prepares none of them again."""
+    from fricjam.studies.study import share_packings
+
+    before = sorted((tiny / "packings").glob("*.h5"))
+    mtimes = [p.stat().st_mtime_ns for p in before]
+    spec = tmp_path / "slip.toml"
+    spec.write_text(_toml({**TINY, "mu": [0, 1], "name": "tiny-slip",
+                           "analysis": {"mobilized": "slip"}}))
+    out = tmp_path / "slip"
+    monkeypatch.setattr("fricjam.dem.prepare.prepare", lambda *a, **k: pytest.fail("prepared again"))
+    assert cli.main(["study", "run", str(spec), "--out", str(out), "--packings",
+                     str(tiny / "packings"), "--quiet", "--no-report", "--workers", "1"]) == 0
+    assert (out / "packings").is_symlink()
+    assert sorted((tiny / "packings").glob("*.h5")) == before
+    assert [p.stat().st_mtime_ns for p in before] == mtimes
+    assert {r["packing"] for r in rows(out).values()} <= {p.stem for p in before}
+    with pytest.raises(ValueError, match="already holds the packings"):
+        share_packings(out, tmp_path / "elsewhere")
+    share_packings(out, tiny / "packings")  # the same folder again: nothing to do

@@ -9,13 +9,15 @@ from .common import print_json
 
 def cmd_study_run(args):
     from ..studies.executors import DaskExecutor, LocalExecutor
-    from ..studies.study import PRESETS, load_study, run_study
+    from ..studies.study import PRESETS, load_study, run_study, share_packings
 
     if (args.config is None) == (args.preset is None):
         raise ValueError(f"give a study file or --preset ({', '.join(PRESETS)}), not both or "
                          "neither")
     study = load_study(args.config or args.preset)
     root = Path(args.out or study.name)
+    if args.packings:
+        share_packings(root, args.packings)
     executor = DaskExecutor(args.scheduler) if args.scheduler else LocalExecutor(args.workers)
     total = len(study.tasks())
     print(f"study '{study.name}': {total} tasks in {root}/ on "

@@ -86,8 +86,20 @@ PRESETS = {
     # creeps (compacts at constant pressure) past the 3e6-step budget, at mu = 0.01 already at
     # p = 1e-5 (benchmarks/README.md, "Gentle packings"); the full grid is "mobilization-cluster"
     "mobilization": {"name": "mobilization", "n": 1000, "mu": [0.01, 0.1, 0.3, 1],
-                     "pressure": [1e-4, 3e-4, 1e-3, 3e-3], "realizations": 4, "seed": 0,
+                     "pressure": [1e-4, 3e-4, 1e-3, 3e-3], "realizations": 8, "seed": 0,
                      "preparation": ["gentle", "fast", "default"]},
+    # the spectrum near the line (Henkes et al. 2010): the gentle packings with their fully
+    # mobilized contacts slipping, mu = 0.001 beside the frictionless packings (0) for the
+    # mu -> 0 limit; and its elastic counterpart (stick, with 0+), where the limit is singular.
+    # Run both with --packings MOBILIZATION/packings to reuse the packings of the mobilization
+    # preset (its realizations 0-3) and of each other
+    "mobilization-slip": {"name": "mobilization-slip", "n": 1000,
+                          "mu": [0, 0.001, 0.01, 0.1, 0.3, 1],
+                          "pressure": [1e-4, 3e-4, 1e-3, 3e-3], "realizations": 4, "seed": 0,
+                          "preparation": ["gentle"], "analysis": {"mobilized": "slip"}},
+    "mobilization-limit": {"name": "mobilization-limit", "n": 1000, "mu": [0, "0+", 0.001, 0.01],
+                           "pressure": [1e-4, 3e-4, 1e-3, 3e-3], "realizations": 4, "seed": 0,
+                           "preparation": ["gentle"]},
     # the issue's grid, for a cluster (--scheduler): 8 realizations, p down to 1e-6 (with a
     # larger step budget), mu = 0.001 and 0 beside
     "mobilization-cluster": {"name": "mobilization-cluster", "n": 1000,
@@ -554,6 +566,31 @@ def prepare_root(study, root):
     for tmp in list(root.rglob(".*.tmp")) + list(root.glob("packings/*.lock")):
         tmp.unlink(missing_ok=True)
     return root
+
+
+def share_packings(root, folder):
+    """Keep the packings of the study in ``root`` in ``folder`` (``root/packings`` links to it):
+    two studies of the same packings, e.g. one per treatment of fully mobilized contacts, then
+    prepare each packing once (a packing's file is named by its hash, which does not depend on
+    the analysis).
+
+    Parameters
+    ----------
+    root, folder : path-like
+        The study directory, and the folder of packings (created if missing; typically another
+        study's ``packings/``).
+    """
+    root, folder = Path(root), Path(folder).resolve()
+    link = root / "packings"
+    if link.exists() or link.is_symlink():
+        if link.resolve() != folder:
+            raise ValueError(f"packings: {str(link)!r} already holds the packings of this study "
+                             f"folder ({str(link.resolve())!r}), not {str(folder)!r}; use "
+                             "another study directory")
+        return
+    folder.mkdir(parents=True, exist_ok=True)
+    root.mkdir(parents=True, exist_ok=True)
+    link.symlink_to(folder, target_is_directory=True)
 
 
 def read_summary(root, task):
