@@ -80,10 +80,13 @@ def draw(out, path):
     import numpy as np
 
     mus = list(out["mu"])
-    fig, axes = plt.subplots(1, len(mus), figsize=(3.2 * len(mus), 3.0), sharey=True,
-                             layout="constrained")
-    bins = np.arange(0.0, 3.0 + 1e-9, 0.05)
-    for ax, mu in zip(np.atleast_1d(axes), mus):
+    cols = min(2, len(mus))
+    rows = -(-len(mus) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.8 * cols, 3.0 * rows), sharex=True,
+                             sharey=True, layout="constrained", squeeze=False)
+    top = max(max(w) for r in out["mu"].values() for w in r["scaled_omega"].values())
+    bins = np.arange(0.0, top + 0.05, 0.05)
+    for ax, mu in zip(axes.flat, mus):
         r = out["mu"][mu]
         k = len(r["fractions"]["stick"])
         for treatment, style in zip(TREATMENTS, ("-", "--", ":")):
@@ -92,9 +95,11 @@ def draw(out, path):
             hist, _ = np.histogram(w[w > 1e-6], bins=bins)
             ax.stairs(hist / (k * 0.05), bins, ls=style, label=f"{treatment} ({floppy:.1f} floppy)")
         ax.set_title(f"mu = {mu}", fontsize="medium")
-        ax.set_xlabel("omega / p^(1/6)")
         ax.legend(fontsize="x-small", frameon=False)
-    np.atleast_1d(axes)[0].set_ylabel("modes per packing per unit omega / p^(1/6)")
+    for ax in axes[-1]:
+        ax.set_xlabel("omega / p^(1/6)")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("D(omega), modes per packing")
     fig.suptitle(f"gentle packings, N = 1000, p = {out['pressure']:g}", fontsize="medium")
     fig.savefig(path, dpi=120)
 

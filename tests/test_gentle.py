@@ -233,6 +233,14 @@ def test_pack_takes_the_gentle_recipe_and_its_rate(tmp_path, capsys):
     capsys.readouterr()
     assert cli.main(["pack", "--n", "64", "--kappa", "3", "--out", str(out), "--quiet"]) == 2
     assert "kappa (the gentle recipe's inflation rate) needs recipe='gentle'" in capsys.readouterr().err
+    assert cli.main(["pack", "--n", "64", "--mu", "0.3", "--pressure", "1e-3", "--protocol",
+                     "gentle", "--kappa", "3", "--descend-from", "1e-2", "--out", str(out),
+                     "--quiet", "--json"]) == 0
+    low = [fricjam.load_packing(p) for p in out.glob("*.h5")]
+    assert any(p.protocol["protocol"].get("descend_from") == 1e-2 for p in low)
+    capsys.readouterr()
+    assert cli.main(["pack", "--n", "64", "--descend-from", "1e-3", "--out", str(out), "--quiet"]) == 2
+    assert "descend_from (the gentle recipe's decompression) needs" in capsys.readouterr().err
 
 
 def test_the_generalized_line_claims_measure_delta_z_from_3_plus_n_m(monkeypatch):
@@ -272,13 +280,16 @@ def test_enhanced_dos_rule_and_the_low_fraction(gentle_packing):
 
 
 
-def test_a_gentle_preparation_resumes_from_its_checkpoint_to_the_same_bits(tmp_path, monkeypatch):
+@pytest.mark.parametrize("descend_from", [None, 1e-2])
+def test_a_gentle_preparation_resumes_from_its_checkpoint_to_the_same_bits(tmp_path, monkeypatch,
+                                                                           descend_from):
     """Everything the gentle trajectory depends on is in the engine and the record: a run stopped
-    after its first checkpoint and started again ends with the bits of an uninterrupted one."""
+    after its first checkpoint (with a decompression: during it) and started again ends with the
+    bits of an uninterrupted one."""
     from fricjam.dem import protocol as _protocol
 
     law = fricjam.ContactLaw(mu=0.3)
-    kw = dict(law=law, protocol=Protocol(recipe="gentle", kappa=0.1))
+    kw = dict(law=law, protocol=Protocol(recipe="gentle", kappa=0.1, descend_from=descend_from))
     whole = fricjam.prepare(64, None, 1e-3, seed=4, **kw)
     path = tmp_path / "g.checkpoint"
     calls = {"n": 0}
@@ -286,8 +297,9 @@ def test_a_gentle_preparation_resumes_from_its_checkpoint_to_the_same_bits(tmp_p
 
     def stop_after_a_few(self):
         real(self)
-        calls["n"] += 1
-        if calls["n"] == 20:
+        if descend_from is None or "decompression" in self.record["stages"][-1]["note"]:
+            calls["n"] += 1
+        if calls["n"] == 20 if descend_from is None else calls["n"] == 3:
             raise KeyboardInterrupt
 
     monkeypatch.setattr(_protocol.Preparation, "advance", stop_after_a_few)
@@ -298,3 +310,41 @@ def test_a_gentle_preparation_resumes_from_its_checkpoint_to_the_same_bits(tmp_p
     resumed = fricjam.prepare(64, None, 1e-3, seed=4, checkpoint=path, **kw)
     for name in fricjam.Packing.ARRAYS:
         assert np.array_equal(getattr(whole, name), getattr(resumed, name)), name
+
+
+def test_a_low_target_is_reached_by_gentle_decompression(gentle_packing):
+    """descend_from: the gentle packing at descend_from (the same trajectory as without it),
+    then decompressed under the same dynamics to the target, with no relaxation, correction or
+    recovery, its mobilized contacts still on the cap."""
+    pk = fricjam.prepare(256, 0.3, 1e-4, seed=2,
+                         protocol=Protocol(recipe="gentle", descend_from=1e-3))
+    assert pk.converged and pk.pressure_target == 1e-4
+    assert pk.pressure == pytest.approx(1e-4, rel=Tolerances().pressure)
+    stages = pk.convergence.stages
+    notes = [s["note"] for s in stages]
+    k = notes.index("gentle decompression from 0.001")
+    # the first leg is the gentle preparation at 1e-3, step for step
+    first = [(s["stage"], s["steps"]) for s in gentle_packing.convergence.stages]
+    assert [(s["stage"], s["steps"]) for s in stages[:k]] == first
+    assert {s["stage"] for s in stages} == {"inflate", "confirm"}
+    assert pk.convergence.corrections == 0 == pk.convergence.recoveries
+    s = mobilized_sensitivity(pk)
+    assert s["n_m"][1e-9] > 0.2 and s["spread"] <= MOBILIZED_SPREAD_MAX
+    # unloading lowers z toward the line 3 + n_m
+    before, after = contact_network(gentle_packing, mobilized_tol=1e-6), \
+        contact_network(pk, mobilized_tol=1e-6)
+    assert after.z - 3 - after.n_m < before.z - 3 - before.n_m
+
+
+def test_targets_above_descend_from_are_prepared_as_without_it():
+    kw = dict(law=fricjam.ContactLaw(mu=0.3))
+    plain = fricjam.prepare(64, None, 1e-3, seed=4, protocol=Protocol(recipe="gentle", kappa=0.1),
+                            **kw)
+    above = fricjam.prepare(64, None, 1e-3, seed=4, **kw,
+                            protocol=Protocol(recipe="gentle", kappa=0.1, descend_from=1e-4))
+    for name in fricjam.Packing.ARRAYS:
+        assert np.array_equal(getattr(plain, name), getattr(above, name)), name
+    with pytest.raises(ValueError, match="descend_from .* needs recipe='gentle'"):
+        Protocol(descend_from=1e-4)
+    with pytest.raises(ValueError, match="descend_from must be a positive number"):
+        Protocol(recipe="gentle", descend_from=0.0)

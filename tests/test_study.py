@@ -235,6 +235,8 @@ def test_presets_are_valid():
     assert load_study("mobilization").realizations == 8 and slip.analysis["mobilized"] == "slip"
     assert {t.packing_id for t in slip.tasks() if t.mu not in ("0", "0.001")} <= made
     assert {t.packing_id for t in limit.tasks()} <= {t.packing_id for t in slip.tasks()} | made
+    low = load_study("mobilization-low")
+    assert low.protocol_of("gentle")["descend_from"] == 1e-4 and min(low.pressure) == 1e-5
 
 
 def _toml(d):

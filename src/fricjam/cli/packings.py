@@ -17,7 +17,8 @@ def cmd_pack(args):
 
     law = ContactLaw(mu=args.mu, tangential=args.tangential, lever_arm=args.lever_arm)
     protocol = Protocol(distribution=args.distribution, shape=args.shape, relax=args.relax,
-                        max_steps=args.max_steps, recipe=args.protocol, kappa=args.kappa)
+                        max_steps=args.max_steps, recipe=args.protocol, kappa=args.kappa,
+                        descend_from=args.descend_from)
     tol = Tolerances()
     validate(args.n, args.mu, args.pressure, args.seed, protocol, tol, law)
     if args.protocol == "fricjam-1" or args.trajectory:

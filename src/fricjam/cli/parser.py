@@ -92,6 +92,9 @@ def _pack(sub, help):
     pk.add_argument("--kappa", type=positive_type(float, "kappa"), default=None,
                     help="the gentle recipe's inflation rate, target overlaps per relaxation time "
                     "of a contact (default 0.01; 3 is 'fast'); needs --protocol gentle")
+    pk.add_argument("--descend-from", type=positive_type(float, "descend-from"), default=None,
+                    help="with --protocol gentle: reach targets below this pressure by gentle "
+                         "decompression from a gentle packing at it")
     pk.add_argument("--max-steps", type=positive_type(int, "max-steps"), default=3_000_000,
                     help="step budget per packing (default 3e6)")
     pk.add_argument("--threads", type=positive_type(int, "threads"), default=None,

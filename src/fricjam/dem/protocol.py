@@ -77,7 +77,12 @@ sliding contact off its Coulomb cap (a contact loaded on after it stopped slidin
 The damping, not the rate, is what keeps the count of fully mobilized contacts sharp
 (benchmarks/README.md, "Gentle packings"): underdamped, the ringing takes sliding contacts off the
 cap.  Near the generalized isostaticity line a gently compressed packing creeps (compacts at
-constant pressure) and can miss the step budget: at N = 1000 below p ~ 1e-4.
+constant pressure) and can miss the step budget: at N = 1000 below p ~ 1e-4.  Lower targets are
+reached by decompression (``Protocol.descend_from``): the gentle packing at ``descend_from``,
+confirmed, then the same feedback dynamics toward the lower target (the rate formula above is
+negative for ``x > 1``: the radii shrink at up to kappa target overlaps per relaxation time),
+and the same confirmation window there.  An unloading contact that slides keeps its force on the
+shrinking cap, so no sliding contact is moved off it; the step budget covers both legs.
 
 **Protocol versions.** :data:`~fricjam.dem.settings.RECIPE_VERSIONS` numbers the recipes; the
 version is stored with every packing and is part of every study task's identity, so that a study
@@ -212,18 +217,25 @@ class Preparation:
         self.frames = frames
         self.relax_mode = MODE_FIRE if protocol.relax == "fire" else MODE_MD
         self.gentle = protocol.recipe == "gentle"
+        # the gentle decompression: a gentle packing at descend_from first ("target" in the
+        # record is then the final target, "p_target" the current one)
+        first = self.p_target
+        if self.gentle and protocol.descend_from is not None and protocol.descend_from > first:
+            first = float(protocol.descend_from)
         # the liquid is compressed at the rates of a p_liquid target (of the target itself if
         # higher) up to phi_liquid: below p_liquid by every recipe, at every target by the gentle
-        drive = max(self.p_target, protocol.p_liquid) \
-            if (self.gentle or self.p_target < protocol.p_liquid) \
+        drive = max(first, protocol.p_liquid) \
+            if (self.gentle or first < protocol.p_liquid) \
             and engine.packing_fraction() < protocol.phi_liquid else None
         self.record = record if record is not None else {
-            "p_target": self.p_target, "start": engine.steps, "stage": "inflate", "stages": [],
+            "p_target": first, "start": engine.steps, "stage": "inflate", "stages": [],
             "drive": drive,
             "corrections": 0, "recoveries": 0, "lo": None, "hi": None, "clipped": None,
             "up": 0.0, "aim": None, "relaxed": [], "window": 0, "network": None,
             "quenched": False,
-            "finished": False, "stable": False, "reason": "", "wall": 0.0}
+            "finished": False, "stable": False, "reason": "", "wall": 0.0,
+            **({"target": self.p_target} if first != self.p_target else {})}
+        self.p_target = float(self.record["p_target"])
         if record is None:
             self._open("inflate", "the liquid" if self.record["drive"] else "")
 
@@ -408,7 +420,10 @@ class Preparation:
         res = residuals(e, self.p_target, self.law.frictional)
         same = sorted(res["network"]) == r["network"]
         if is_converged(res, tol) and same:
-            self._finish("converged", stable=True)
+            if r.get("target", self.p_target) < self.p_target:
+                self._descend()
+            else:
+                self._finish("converged", stable=True)
         elif self.gentle:
             self._open("inflate", "the confirmation window failed")
         elif self.protocol.quench_window and same and is_balanced(res, tol) \
@@ -421,6 +436,15 @@ class Preparation:
             r["quenched"] = False
             r["clipped"], r["up"], r["aim"] = None, 0.0, None
             self._open("relax", "the confirmation window failed")
+
+    def _descend(self):
+        """From the confirmed gentle packing at ``descend_from`` on to the final target: the same
+        damped feedback dynamics, now deflating, then the same end."""
+        r = self.record
+        self._close()
+        r["p_target"] = self.p_target = float(r["target"])
+        r["window"] = 0
+        self._open("inflate", f"gentle decompression from {self.protocol.descend_from:g}")
 
     def _next_log_scale(self, jammed):
         """The next radius scale (ln s) after a relaxed state: Newton's step from the measured

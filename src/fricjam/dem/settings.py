@@ -39,7 +39,7 @@ fricjam-5, ``inflate_tol_liquid`` is ``inflate_tol`` but from fricjam-3 on, ``ka
 in the gentle recipe)."""
 #: Protocol fields added after studies were first stored: left out of a study task's identity
 #: while unset (None), so that an old study folder keeps its task ids and resumes
-LATER_FIELDS = ("kappa",)
+LATER_FIELDS = ("kappa", "descend_from")
 
 
 @dataclass(frozen=True)
@@ -154,6 +154,15 @@ class Protocol:
         ``kappa = (d ln s / dt) tau / delta_t`` (:func:`fricjam.dem.protocol.relaxation_time`;
         ``tau = 1 / w0`` at the gentle recipe's critical damping); :data:`GENTLENESS` names the
         "gentle" and "fast" rates.  None (and not allowed) in the other recipes.
+    descend_from : float or None
+        The gentle recipe's decompression: a target below this pressure is reached by a gentle
+        packing at ``descend_from`` first, then decompressed under the same critically damped
+        feedback dynamics (the inflation rate of ``kappa`` at the target, negative above it) to
+        the target and confirmed there (:mod:`fricjam.dem.protocol`, "The gentle recipe").  A
+        contact that slides while it unloads keeps its force on the shrinking cap, so the
+        decompression keeps mobilized contacts mobilized.  Targets at or above it are prepared
+        as without it.  None (the default): every target is reached by compression.  Not
+        allowed in the other recipes.
     c_dt : float
         Time step dt = c_dt / sqrt(max_i sum_c (k_n + k_t/c_I) / m_i) of the damped dynamics:
         ``omega_max dt`` of the stiffest mode (:mod:`fricjam.dem.integrate`), stable below 2.
@@ -215,6 +224,7 @@ class Protocol:
     max_recoveries: int = 300
     recipe: str = "fricjam-5"
     kappa: float | None = None
+    descend_from: float | None = None
 
     def __post_init__(self):
         if self.recipe not in RECIPES:
@@ -228,6 +238,9 @@ class Protocol:
         if self.recipe != "gentle" and self.kappa is not None:
             raise ValueError(f"protocol parameter kappa (the gentle recipe's inflation rate) needs "
                              f"recipe='gentle', got recipe={self.recipe!r}")
+        if self.recipe != "gentle" and self.descend_from is not None:
+            raise ValueError(f"protocol parameter descend_from (the gentle recipe's decompression) "
+                             f"needs recipe='gentle', got recipe={self.recipe!r}")
         if not isinstance(self.quench_window, bool):
             raise ValueError(f"protocol parameter quench_window must be True or False, got "
                              f"{self.quench_window!r}")
@@ -241,7 +254,7 @@ class Protocol:
                     "p_slow", "grow_max", "p_liquid", "phi_liquid", "p_switch", "inflate_tol",
                     "inflate_tol_liquid", "c_dt", "c_fire", "skin", "chunk", "max_steps",
                     "max_corrections")
-        for name in positive + ("gamma", "gamma_rot", "rate_slow", "kappa"):
+        for name in positive + ("gamma", "gamma_rot", "rate_slow", "kappa", "descend_from"):
             v = getattr(self, name)
             if v is None and name not in positive:
                 continue

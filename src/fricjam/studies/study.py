@@ -97,6 +97,12 @@ PRESETS = {
                           "mu": [0, 0.001, 0.01, 0.1, 0.3, 1],
                           "pressure": [1e-4, 3e-4, 1e-3, 3e-3], "realizations": 4, "seed": 0,
                           "preparation": ["gentle"], "analysis": {"mobilized": "slip"}},
+    # the line below p = 1e-4, where a gently compressed packing creeps past its step budget:
+    # the gentle packing at 1e-4, then gently decompressed (Protocol.descend_from); 1e-4 itself
+    # is the gentle packing (the same trajectory as the mobilization preset's, another id)
+    "mobilization-low": {"name": "mobilization-low", "n": 1000, "mu": [0.01, 0.1, 0.3, 1],
+                         "pressure": [1e-5, 3e-5, 1e-4], "realizations": 4, "seed": 0,
+                         "preparation": ["gentle"], "protocol": {"descend_from": 1e-4}},
     "mobilization-limit": {"name": "mobilization-limit", "n": 1000, "mu": [0, "0+", 0.001, 0.01],
                            "pressure": [1e-4, 3e-4, 1e-3, 3e-3], "realizations": 4, "seed": 0,
                            "preparation": ["gentle"]},
