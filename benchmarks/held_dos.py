@@ -30,6 +30,7 @@ def main():
     ap.add_argument("--per-mu", type=int, default=2)
     ap.add_argument("--preparation", default="gentle")
     ap.add_argument("--figure", help="write the DOS of the three treatments here (PNG)")
+    ap.add_argument("--save", help="also write the JSON of --json to this file")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
     root = Path(a.root)
@@ -56,9 +57,12 @@ def main():
                          "wall": time.perf_counter() - t}
     if a.figure:
         draw(out, a.figure)
+    text = json.dumps({**out, "mu": {mu: {k: v for k, v in r.items() if k != "scaled_omega"}
+                                     for mu, r in out["mu"].items()}}, indent=1)
+    if a.save:
+        Path(a.save).write_text(text + "\n")
     if a.json:
-        print(json.dumps({**out, "mu": {mu: {k: v for k, v in r.items() if k != "scaled_omega"}
-                                        for mu, r in out["mu"].items()}}, indent=1))
+        print(text)
         return
     print(f"p = {a.pressure:g}: fraction of modes below {OMEGA_LOW} p^(1/6), held against stick")
     for mu, r in out["mu"].items():

@@ -224,6 +224,12 @@ def _status_table(t, study):
     return "".join(out)
 
 
+def _captioned(figs, names):
+    """The drawn figures among ``names``, each with its caption."""
+    return "".join(f"<figure>{img}<figcaption>{_e(FIGURE_CAPTIONS[n])}</figcaption></figure>"
+                   for n in names if (img := _image(figs, n)))
+
+
 def _finite_size(fits, figs):
     from .tables import finite_size_rows
 
@@ -234,8 +240,7 @@ def _finite_size(fits, figs):
     body = "".join(f"<tr><td>{_e(key)}</td>" + "".join(
         f"<td>{_e(a)}<br><small>{_e(v)}</small></td>" for a, v in answers) +
         f"<td>{_e(trend)}</td></tr>" for key, answers, trend in rows)
-    imgs = "".join(f"<figure>{img}<figcaption>{_e(FIGURE_CAPTIONS[n])}</figcaption></figure>"
-                   for n in ("finite_size", "n_delta_z") if (img := _image(figs, n)))
+    imgs = _captioned(figs, ("finite_size", "n_delta_z"))
     return (f"<h2>Finite size</h2><p>The asymptotic answer of each claim at each N, and its "
             f"trend: a straight line in ln N, 'none' where its slope is within {SIGMAS:g} sigma "
             f"of 0.</p><table><tr><th>claim</th>{head}<th>d s / d ln N</th></tr>{body}"
@@ -261,8 +266,7 @@ def _isostaticity(fits, figs):
         f"<td>{m['gentle_n_m']:.4f}</td><td>{m['n_m']:.4f}</td>"
         f"<td>{pm(m['difference'], m['error'], 4)}</td><td>{_verdict(m['verdict'])}</td></tr>"
         for m in iso["mobilized"])
-    imgs = "".join(f"<figure>{img}<figcaption>{_e(FIGURE_CAPTIONS[n])}</figcaption></figure>"
-                   for n in ("line_z", "line_distance", "n_m_mu") if (img := _image(figs, n)))
+    imgs = _captioned(figs, ("line_z", "line_distance", "n_m_mu"))
     r = iso["rules"]
     return (f"<h2>The generalized isostaticity line</h2><p>Fully mobilized contacts (on the Coulomb "
             f"cap to 1e-6) count one constraint each: the line is z = 3 + n_m (Shundyak, van Hecke "
@@ -303,8 +307,7 @@ def _spectrum_near_line(fits, figs):
         f"<td>{pm(c['value'], None, 4)}</td><td>{pm(c['frictionless'], None, 4)}</td>"
         f"<td>{pm(c['difference'], c['error'], 4)}</td><td>{_e(c['outcome'])}</td></tr>"
         for c in lim["comparisons"])
-    imgs = "".join(f"<figure>{img}<figcaption>{_e(FIGURE_CAPTIONS[n])}</figcaption></figure>"
-                   for n in ("omega_line", "plateau_line") if (img := _image(figs, n)))
+    imgs = _captioned(figs, ("omega_line", "plateau_line"))
     plateau = ("" if pl["R0"] is None else
                f"<p>Plateau (fully mobilized contacts: {_e(near['mobilized'])}): R = R0 + b d over "
                f"{pl['states']} states, R0 = {pm(pl['R0'], pl['R0_error'], 3)}, b = "
