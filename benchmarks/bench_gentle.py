@@ -3,14 +3,16 @@
 of fully mobilized contacts is (issue 28).
 
 Each (preparation, mu, p, seed) is prepared from the same random start by the default recipe
-(``fricjam-5``) or the gentle recipe at its "gentle" and "fast" rates
-(:data:`fricjam.dem.settings.GENTLENESS`), two at a time (one per core, alternating
+(``fricjam-5``), the gentle recipe at its "gentle" and "fast" rates
+(:data:`fricjam.dem.settings.GENTLENESS`), or "descent": the gentle recipe decompressing from
+``DESCEND_FROM`` (``Protocol.descend_from``) to lower targets, two at a time (one per core, alternating
 preparations so that both cores see each), and one JSON line per packing goes to ``--out``:
 wall time, steps, z, phi, n_m at the tolerances 1e-12 ... 1e-2, their spread and the contacts just
 below the cap (:func:`fricjam.core.network.mobilized_sensitivity`), z - z_iso^m.
 
     python benchmarks/bench_gentle.py --n 1000 --mu 0.1 1 --pressure 1e-6 --seeds 700 701 \
         --out gentle.jsonl
+    python benchmarks/bench_gentle.py --preparations descent --pressure 1e-5 --out descent.jsonl
 """
 
 import argparse
@@ -20,14 +22,19 @@ import platform
 import time
 from concurrent.futures import ProcessPoolExecutor
 
-PREPARATIONS = ("default", "gentle", "fast")
+PREPARATIONS = ("default", "gentle", "fast", "descent")
+#: where the "descent" preparation starts its decompression
+DESCEND_FROM = 1e-4
 
 
 def protocol_of(preparation):
     from fricjam.dem.settings import GENTLENESS, Protocol
 
-    return Protocol() if preparation == "default" else \
-        Protocol(recipe="gentle", kappa=GENTLENESS[preparation])
+    if preparation == "default":
+        return Protocol()
+    if preparation == "descent":
+        return Protocol(recipe="gentle", descend_from=DESCEND_FROM)
+    return Protocol(recipe="gentle", kappa=GENTLENESS[preparation])
 
 
 def one(job):
