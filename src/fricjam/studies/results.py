@@ -151,7 +151,7 @@ def collect(root):
     fits["left_out"] = left_out
     fits["kpm_check"] = check
     fits["isostaticity"] = _isostaticity(full, study)
-    fits["spectrum_near_line"] = spectrum_claims(table, omega_table, _mobilized(study))
+    fits["spectrum_near_line"] = _spectrum_near_line(table, omega_table, study)
     with atomic_write(root / "results.parquet") as tmp:
         _ordered(full, study).to_parquet(tmp, index=False)
     with atomic_write(root / "omega_star.parquet") as tmp:
@@ -198,6 +198,15 @@ def _isostaticity(table, study):
     if "gentle" not in (study.get("preparation") or []):
         return None
     return isostaticity_claims(table)
+
+
+def _spectrum_near_line(table, omega_table, study):
+    """The plateau and the mu -> 0 limit (:func:`fricjam.analysis.isostaticity.spectrum_claims`)
+    of a study of the generalized isostaticity line: one with a "gentle" preparation or whose
+    fully mobilized contacts slip or are held; None for the others."""
+    if "gentle" not in (study.get("preparation") or []) and _mobilized(study) == "stick":
+        return None
+    return spectrum_claims(table, omega_table, _mobilized(study))
 
 
 def force_statistics(root, table, sizes, mus, ps):
@@ -247,6 +256,7 @@ def _collect_size(root, study, table, n):
     from ..io.hdf5 import load_modes
 
     from ..analysis.dos import KPMDensity
+    from ..analysis.modes import Modes
 
     primary, exact, kinds, keys, pooled, early, top = [], [], [], [], {}, [], 0.0
     pressure, ratios = table.set_index("task")["pressure"], {}
@@ -255,7 +265,7 @@ def _collect_size(root, study, table, n):
             continue
         files = [load_modes(root / "tasks" / t / "modes.h5") for t in tasks]
         ratios.update({t: plateau_ratio(f[0], pressure[t]) for t, f in zip(tasks, files)
-                       if f[0].complete})
+                       if isinstance(f[0], Modes) and f[0].complete})  # not of a KPM DOS
         d = density_of_states([f[0] for f in files])
         pooled[mu, p] = d
         top = max(top, float(d.range_top))
