@@ -154,7 +154,7 @@ def test_the_preparation_axis_of_a_study(tmp_path, capsys):
 
     page = write_report(res).read_text()
     assert "The generalized isostaticity line" in page
-    for name in ("line_z", "line_distance", "n_m_mu"):
+    for name in ("line_z", "line_distance", "n_m_mu", "n_m_rate"):
         assert (tmp_path / "figures" / f"{name}.png").exists()
     # the spectrum near the line: the plateau ratio of each dense spectrum, its states
     near = fits["spectrum_near_line"]

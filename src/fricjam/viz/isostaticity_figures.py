@@ -91,7 +91,38 @@ def line_figures(iso, colors, legend):
                     [r["n_m_error"] for r in low], marker=m, fillstyle=fill, color="0.2",
                     label=f"{prep}, p = {p0:g}")
     figs["n_m_mu"] = _finish(fig, ax, "mu", "n_m (mobilized contacts per grain)", legend)
+    rate = _rate_figure(iso, color, legend)
+    if rate is not None:
+        figs["n_m_rate"] = rate
     return figs
+
+
+def _rate_figure(iso, color, legend):
+    """n_m at the lowest pressure against the gentle recipe's rate kappa, per mu, with the
+    default recipe's as a dotted level; None with fewer than two rates."""
+    from matplotlib.figure import Figure
+
+    from ..studies.study import preparation_fields
+
+    kappa = {prep: preparation_fields(prep).get("kappa")
+             for prep in dict.fromkeys(s["preparation"] for s in iso["states"])}
+    if sum(k is not None for k in kappa.values()) < 2:
+        return None
+    p0 = min(s["pressure_target"] for s in iso["states"])
+    low = [s for s in iso["states"] if s["pressure_target"] == p0]
+    fig = Figure(layout="constrained")
+    ax = fig.add_subplot()
+    for mu in dict.fromkeys(s["mu"] for s in low):
+        rows = sorted((s for s in low if s["mu"] == mu and kappa[s["preparation"]] is not None),
+                      key=lambda s: kappa[s["preparation"]])
+        ax.errorbar([kappa[s["preparation"]] for s in rows], [s["n_m"] for s in rows],
+                    [s["n_m_error"] for s in rows], marker="o", color=color[mu],
+                    label=f"mu = {mu}")
+        for s in low:
+            if s["mu"] == mu and kappa[s["preparation"]] is None:
+                ax.axhline(s["n_m"], color=color[mu], ls=":", lw=1)
+    return _finish(fig, ax, f"kappa (gentle recipe's rate), p = {p0:g}",
+                   "n_m (dotted: the default recipe)", legend)
 
 
 #: the distance from the line, per treatment of fully mobilized contacts

@@ -36,6 +36,9 @@ FIGURE_CAPTIONS = {
     "plateau_line": "The plateau ratio R (the DOS below 0.1 p^(1/6) over the DOS from there to "
                     "0.4 p^(1/6), zero modes left out) against the distance from the line, with the "
                     "fit R0 + b d; a plateau at the line is R0 >= 0.5 (dotted).",
+    "n_m_rate": "Fully mobilized contacts per grain n_m at the lowest pressure against the "
+                "gentle recipe's rate kappa (target overlaps per relaxation time of a contact), "
+                "per mu; dotted: the default recipe's.",
     "fig1a": "z (rattlers removed) against p^(1/3) per mu, with z_J + A p^(1/3) on p <= 1e-3 "
              "(paper Fig. 1a).",
     "fig1b": "The DOS at mu = 0 per pressure, omega scaled by p^(1/6) (paper Fig. 1b).",
@@ -266,7 +269,7 @@ def _isostaticity(fits, figs):
         f"<td>{m['gentle_n_m']:.4f}</td><td>{m['n_m']:.4f}</td>"
         f"<td>{pm(m['difference'], m['error'], 4)}</td><td>{_verdict(m['verdict'])}</td></tr>"
         for m in iso["mobilized"])
-    imgs = _captioned(figs, ("line_z", "line_distance", "n_m_mu"))
+    imgs = _captioned(figs, ("line_z", "line_distance", "n_m_mu", "n_m_rate"))
     r = iso["rules"]
     return (f"<h2>The generalized isostaticity line</h2><p>Fully mobilized contacts (on the Coulomb "
             f"cap to 1e-6) count one constraint each: the line is z = 3 + n_m (Shundyak, van Hecke "
