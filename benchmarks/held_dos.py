@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import fricjam
+from fricjam.core.store import jsonable
 from fricjam.analysis.isostaticity import (OMEGA_LOW, enhanced_dos, low_frequency_fraction,
                                            plateau_ratio)
 
@@ -57,8 +58,9 @@ def main():
                          "wall": time.perf_counter() - t}
     if a.figure:
         draw(out, a.figure)
-    text = json.dumps({**out, "mu": {mu: {k: v for k, v in r.items() if k != "scaled_omega"}
-                                     for mu, r in out["mu"].items()}}, indent=1)
+    text = json.dumps(jsonable({**out, "mu": {mu: {k: v for k, v in r.items() if k != "scaled_omega"}
+                                              for mu, r in out["mu"].items()}}, nonfinite="null"),
+                      indent=1, allow_nan=False)
     if a.save:
         Path(a.save).write_text(text + "\n")
     if a.json:

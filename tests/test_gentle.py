@@ -280,12 +280,12 @@ def test_enhanced_dos_rule_and_the_low_fraction(gentle_packing):
 
 
 
-@pytest.mark.parametrize("descend_from", [None, 1e-2])
+@pytest.mark.parametrize("descend_from,leg", [(None, None), (1e-2, "first"), (1e-2, "descent")])
 def test_a_gentle_preparation_resumes_from_its_checkpoint_to_the_same_bits(tmp_path, monkeypatch,
-                                                                           descend_from):
+                                                                           descend_from, leg):
     """Everything the gentle trajectory depends on is in the engine and the record: a run stopped
-    after its first checkpoint (with a decompression: during it) and started again ends with the
-    bits of an uninterrupted one."""
+    after its first checkpoint (with a decompression: during its first leg, or during the
+    descent) and started again ends with the bits of an uninterrupted one."""
     from fricjam.dem import protocol as _protocol
 
     law = fricjam.ContactLaw(mu=0.3)
@@ -297,9 +297,11 @@ def test_a_gentle_preparation_resumes_from_its_checkpoint_to_the_same_bits(tmp_p
 
     def stop_after_a_few(self):
         real(self)
-        if descend_from is None or "decompression" in self.record["stages"][-1]["note"]:
+        descending = "decompression" in self.record["stages"][-1]["note"]
+        if leg is None or (leg == "descent") == descending:
             calls["n"] += 1
-        if calls["n"] == 20 if descend_from is None else calls["n"] == 3:
+        if calls["n"] == (20 if leg is None else 3):
+            assert leg != "first" or self.record["p_target"] == descend_from
             raise KeyboardInterrupt
 
     monkeypatch.setattr(_protocol.Preparation, "advance", stop_after_a_few)
@@ -348,3 +350,18 @@ def test_targets_above_descend_from_are_prepared_as_without_it():
         Protocol(descend_from=1e-4)
     with pytest.raises(ValueError, match="descend_from must be a positive number"):
         Protocol(recipe="gentle", descend_from=0.0)
+
+
+def test_a_preparation_stopped_before_its_descent_is_labelled_with_its_target():
+    """Out of steps before the decompression began: an unconverged packing for the target asked
+    for (its pressure error against it), not one for descend_from."""
+    pk = fricjam.prepare(64, None, 1e-3, seed=4, law=fricjam.ContactLaw(mu=0.3),
+                         protocol=Protocol(recipe="gentle", kappa=0.1, descend_from=1e-2,
+                                           max_steps=20_000))
+    assert not pk.converged and "budget" in pk.convergence.reason
+    assert not any("decompression" in s["note"] for s in pk.convergence.stages)
+    assert pk.pressure_target == 1e-3
+    assert pk.convergence.pressure_error == pytest.approx(abs(pk.pressure / 1e-3 - 1), rel=1e-6)
+    with pytest.raises(ValueError, match="ladder and descend_from"):
+        fricjam.prepare(64, None, [1e-3, 1e-2], law=fricjam.ContactLaw(mu=0.3), ladder=True,
+                        protocol=Protocol(recipe="gentle", descend_from=1e-2))

@@ -65,11 +65,11 @@ def test_plateau_rule_on_constructed_states():
 def _limit_states(d_small, w_small, mu="0.001"):
     rows = []
     for p in (1e-4, 3e-4, 1e-3, 3e-3):
-        rows.append({"mu": "0", "pressure_target": p, "distance": 0.1, "distance_error": 0.01,
+        rows.append({"n": 1000, "mu": "0", "pressure_target": p, "distance": 0.1, "distance_error": 0.01,
                      "omega_star": 0.2, "omega_star_error": 0.01})
-        rows.append({"mu": mu, "pressure_target": p, "distance": d_small, "distance_error": 0.01,
+        rows.append({"n": 1000, "mu": mu, "pressure_target": p, "distance": d_small, "distance_error": 0.01,
                      "omega_star": w_small, "omega_star_error": 0.01})
-        rows.append({"mu": "1", "pressure_target": p, "distance": 0.5, "distance_error": 0.01,
+        rows.append({"n": 1000, "mu": "1", "pressure_target": p, "distance": 0.5, "distance_error": 0.01,
                      "omega_star": 0.6, "omega_star_error": 0.01})
     return rows
 
@@ -93,3 +93,23 @@ def test_zero_limit_rule_on_constructed_states():
     # an error too large to call two values the same
     loose = [{**s, "distance_error": 0.2} for s in same]
     assert zero_limit_claim(loose, "slip")["verdict"] == "not resolved"
+
+
+def test_a_state_without_low_modes_has_a_counting_error():
+    """A state whose packings all have R = 0 is not exact: its error is one mode's ratio over
+    its packings (it then weighs in the plateau fit instead of dropping out)."""
+    from fricjam.analysis.isostaticity import counts_ratio, plateau_error, spectrum_states
+
+    one = counts_ratio(1, 30)
+    assert plateau_error([0.0, 0.0], [0, 0], [30, 30]) == pytest.approx(math.sqrt(2) * one / 2)
+    # counted modes: the Poisson error of each packing's ratio, or the spread if larger
+    r = counts_ratio(9, 30)
+    assert plateau_error([r, r], [9, 9], [30, 30]) == pytest.approx(
+        math.sqrt(2 * r**2 * (1 / 9 + 1 / 30)) / 2)
+    assert plateau_error([0.1, 0.9], [1, 9], [30, 30]) == pytest.approx(0.4)  # the spread
+    table = pd.DataFrame({"n": 1000, "mu": "1", "pressure_target": 1e-4, "pressure": 1e-4,
+                          "status": "ok", "z": [3.3, 3.3], "n_m_cap": [0.1, 0.1],
+                          "plateau_ratio": [0.0, 0.0], "plateau_low": [0.0, 0.0],
+                          "plateau_band": [30.0, 30.0]})
+    (s,) = spectrum_states(table, pd.DataFrame(), "slip")
+    assert s["plateau"] == 0.0 and s["plateau_error"] > 0 and s["distance"] == pytest.approx(0.2)

@@ -237,6 +237,10 @@ def test_presets_are_valid():
     assert {t.packing_id for t in limit.tasks()} <= {t.packing_id for t in slip.tasks()} | made
     low = load_study("mobilization-low")
     assert low.protocol_of("gentle")["descend_from"] == 1e-4 and min(low.pressure) == 1e-5
+    # at (and above) descend_from the packing is the plain gentle one: the same id
+    at = [t for t in low.tasks() if t.pressure == 1e-4]
+    assert at and {t.packing_id for t in at} <= made
+    assert {t.packing_id for t in low.tasks() if t.pressure < 1e-4}.isdisjoint(made)
 
 
 def _toml(d):

@@ -44,7 +44,8 @@ and ``z - 4`` for frictionless packings; rules fixed before the spectra were loo
     per packing, the plateau ratio ``R``: the density of its non-zero modes below
     ``OMEGA_LOW p^(1/6)`` over their density from there to ``PLATEAU_BAND p^(1/6)``
     (:func:`plateau_ratio`; a flat DOS gives 1, one that vanishes below omega* much less).  Over
-    the frictional states, ``R = R0 + b d`` (weighted least squares over the state means).
+    the frictional states, ``R = R0 + b d`` (weighted least squares over the state means, each
+    with the larger of its standard error and its modes' counting error, :func:`plateau_error`).
     *consistent* when ``b < -3 sigma_b`` (R grows toward the line) and ``R0 - 2 sigma >=``
     :data:`PLATEAU_LEVEL` (flat within a factor 2 at the line); *inconsistent* when
     ``b > 3 sigma_b`` or ``R0 + 2 sigma < PLATEAU_LEVEL``; *not resolved* otherwise.
@@ -308,12 +309,12 @@ OMEGA_RESOLUTION = 0.15
 _FREE = ("slip", "held")
 
 
-def plateau_ratio(modes, pressure):
-    """The density of a packing's non-zero vibrational modes below ``OMEGA_LOW p^(1/6)`` over
-    their density from there to ``PLATEAU_BAND p^(1/6)``: 1 for a flat DOS, small where the DOS
-    vanishes below omega*.  Zero modes (the translations, floppy modes under slip) are left out,
-    being counted apart; of a non-symmetric matrix, modes enter by the real part of their
-    eigenvalue and unstable ones (below zero) are left out.
+def plateau_counts(modes, pressure):
+    """The non-zero vibrational modes of a packing below ``OMEGA_LOW p^(1/6)`` and from there to
+    ``PLATEAU_BAND p^(1/6)``: the two counts of :func:`plateau_ratio`.  Zero modes (the
+    translations, floppy modes under slip) are left out, being counted apart; of a
+    non-symmetric matrix, modes enter by the real part of their eigenvalue and unstable ones
+    (below zero) are left out.
 
     Parameters
     ----------
@@ -323,16 +324,55 @@ def plateau_ratio(modes, pressure):
 
     Returns
     -------
-    float
-        NaN when the reference band holds no mode.
+    (int, int)
     """
     if not modes.complete:
         raise ValueError(f"the plateau ratio needs the whole spectrum (a dense solve), got "
                          f"method {modes.method!r}")
     omega = modes.frequencies[~modes.zero] / pressure ** (1.0 / 6.0)
-    low = np.count_nonzero((omega > 0) & (omega < OMEGA_LOW)) / OMEGA_LOW
-    band = np.count_nonzero((omega >= OMEGA_LOW) & (omega < PLATEAU_BAND)) / (PLATEAU_BAND - OMEGA_LOW)
-    return float(low / band) if band else math.nan
+    return (int(np.count_nonzero((omega > 0) & (omega < OMEGA_LOW))),
+            int(np.count_nonzero((omega >= OMEGA_LOW) & (omega < PLATEAU_BAND))))
+
+
+def counts_ratio(low, band):
+    """The plateau ratio of the two bands' counts of :func:`plateau_counts` (NaN for an empty
+    reference band)."""
+    return (low / OMEGA_LOW) / (band / (PLATEAU_BAND - OMEGA_LOW)) if band else math.nan
+
+
+def plateau_ratio(modes, pressure):
+    """The density of a packing's non-zero vibrational modes below ``OMEGA_LOW p^(1/6)`` over
+    their density from there to ``PLATEAU_BAND p^(1/6)`` (:func:`plateau_counts`): 1 for a flat
+    DOS, small where the DOS vanishes below omega*.
+
+    Returns
+    -------
+    float
+        NaN when the reference band holds no mode.
+    """
+    return counts_ratio(*plateau_counts(modes, pressure))
+
+
+def plateau_error(ratios, low, band):
+    """The error of the mean plateau ratio of a state: the larger of the standard error over its
+    packings and their counting error (Poisson, of each packing's two counts; a packing without
+    a low mode counts as one mode's ratio, so that a state with none is not exact).
+
+    Parameters
+    ----------
+    ratios, low, band : sequence
+        Per packing: the ratio and its two counts.
+
+    Returns
+    -------
+    float
+    """
+    r, low, band = (np.asarray(x, dtype=float) for x in (ratios, low, band))
+    one = np.array([counts_ratio(max(a, 1.0), b) for a, b in zip(low, band)])
+    var = one**2 / np.maximum(low, 1.0) + np.where(band > 0, r**2 / np.maximum(band, 1.0), np.nan)
+    counting = float(np.sqrt(np.sum(var)) / len(r))
+    sem = _sem(r)
+    return max(counting, sem) if np.isfinite(sem) else counting
 
 
 def line_distance(table, mobilized):
@@ -382,11 +422,16 @@ def spectrum_states(table, omega_table, mobilized):
     for (n, mu, p), g in ok.groupby(["n", "mu", "pressure_target"], sort=False):
         d, r = g["distance"].dropna(), g["plateau_ratio"].dropna()
         w, w_err = omega.get((int(n), mu, float(p)), (math.nan, math.nan))
+        if len(r) and "plateau_low" in g:
+            counted = g.dropna(subset=["plateau_ratio"])
+            r_err = plateau_error(r, counted["plateau_low"], counted["plateau_band"])
+        else:
+            r_err = _sem(r)
         rows.append({"n": int(n), "mu": mu, "pressure_target": float(p),
                      "pressure": float(g["pressure"].mean()), "packings": len(g),
                      "distance": float(d.mean()) if len(d) else math.nan,
                      "distance_error": _sem(d), "plateau": float(r.mean()) if len(r) else math.nan,
-                     "plateau_error": _sem(r), "omega_star": float(w), "omega_star_error": float(w_err)})
+                     "plateau_error": r_err, "omega_star": float(w), "omega_star_error": float(w_err)})
     return rows
 
 
@@ -445,16 +490,16 @@ def zero_limit_claim(states, mobilized):
     if not finite or float(finite[0]) > LIMIT_MU:
         return out
     mu = out["mu"] = finite[0]
-    at = {(s["mu"], s["pressure_target"]): s for s in states}
-    for p in sorted({s["pressure_target"] for s in states if s["mu"] == "0"}):
-        a, b = at.get((mu, p)), at.get(("0", p))
+    at = {(s["n"], s["mu"], s["pressure_target"]): s for s in states}
+    for n, p in sorted({(s["n"], s["pressure_target"]) for s in states if s["mu"] == "0"}):
+        a, b = at.get((n, mu, p)), at.get((n, "0", p))
         if a is None or p > P_MAX:
             continue
         for key, resolution in (("distance", RESOLUTION),
                                 ("omega_star", OMEGA_RESOLUTION * b["omega_star"])):
             diff, err, outcome = _comparison(a[key], a[key + "_error"], b[key], b[key + "_error"],
                                              resolution)
-            out["comparisons"].append({"pressure_target": p, "quantity": key, "value": a[key],
+            out["comparisons"].append({"n": n, "pressure_target": p, "quantity": key, "value": a[key],
                                        "frictionless": b[key], "difference": diff, "error": err,
                                        "outcome": outcome})
     outcomes = [c["outcome"] for c in out["comparisons"]]

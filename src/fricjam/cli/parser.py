@@ -223,7 +223,8 @@ def _study(sub, help):
     sr.add_argument("--out", default=None, help="study directory (default: the study's name)")
     sr.add_argument("--packings", default=None,
                     help="keep the packings in this folder, e.g. another study's packings/ "
-                         "(the same packings analysed again are then not prepared again)")
+                         "(the same packings analysed again are then not prepared again; run "
+                         "studies sharing a folder one after the other)")
     sr.add_argument("--workers", type=positive_type(int, "workers"), default=None,
                     help="local worker processes (default: all cores)")
     sr.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:8786)")

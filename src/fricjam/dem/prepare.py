@@ -85,6 +85,9 @@ def prepare(n, mu=None, pressure=None, seed=0, *, law=None, protocol=None, toler
     tolerances = Tolerances() if tolerances is None else tolerances
     law, targets = validate(n, mu, pressure, seed, protocol, tolerances, law)
     single = np.ndim(pressure) == 0
+    if ladder and protocol.descend_from is not None:
+        raise ValueError("ladder and descend_from do not go together (each rung below "
+                         "descend_from would climb back to it); prepare the targets one by one")
     if checkpoint is not None and (ladder or not single):
         raise ValueError("checkpoint needs one target pressure and no ladder (prepare the "
                          "targets one by one, each with its own checkpoint file)")

@@ -80,8 +80,9 @@ cap.  Near the generalized isostaticity line a gently compressed packing creeps 
 constant pressure) and can miss the step budget: at N = 1000 below p ~ 1e-4.  Lower targets are
 reached by decompression (``Protocol.descend_from``): the gentle packing at ``descend_from``,
 confirmed, then the same feedback dynamics toward the lower target (the rate formula above is
-negative for ``x > 1``: the radii shrink at up to kappa target overlaps per relaxation time),
-and the same confirmation window there.  An unloading contact that slides keeps its force on the
+negative for ``x > 1``: the radii shrink at up to kappa target overlaps per relaxation time)
+under the drag of the lower target (critical there, underdamped by w0(p) / w0(p_target) above
+it: 0.68 at the start of a decade's descent), and the same confirmation window there.  An unloading contact that slides keeps its force on the
 shrinking cap, so no sliding contact is moved off it; the step budget covers both legs.
 
 **Protocol versions.** :data:`~fricjam.dem.settings.RECIPE_VERSIONS` numbers the recipes; the
@@ -529,8 +530,9 @@ class Preparation:
 
     # -- the result -------------------------------------------------------------------------
     def packing(self, seed, meta):
-        """The finished trajectory as a :class:`Packing` (lengths in <D> = 1)."""
-        return to_packing(self.engine, self, self.p_target, seed, meta)
+        """The finished trajectory as a :class:`Packing` (lengths in <D> = 1), for its final
+        target (also when it stopped before its decompression)."""
+        return to_packing(self.engine, self, self.record.get("target", self.p_target), seed, meta)
 
 
 def relax(engine, law, protocol, tolerances, p_ref, max_steps, progress=None):

@@ -156,9 +156,10 @@ class Protocol:
         "gentle" and "fast" rates.  None (and not allowed) in the other recipes.
     descend_from : float or None
         The gentle recipe's decompression: a target below this pressure is reached by a gentle
-        packing at ``descend_from`` first, then decompressed under the same critically damped
-        feedback dynamics (the inflation rate of ``kappa`` at the target, negative above it) to
-        the target and confirmed there (:mod:`fricjam.dem.protocol`, "The gentle recipe").  A
+        packing at ``descend_from`` first, then decompressed under the same feedback dynamics
+        (the inflation rate of ``kappa`` at the target, negative above it; the drag critical at
+        the target, so underdamped by w0(p) / w0(target) above it) to the target and confirmed
+        there (:mod:`fricjam.dem.protocol`, "The gentle recipe").  A
         contact that slides while it unloads keeps its force on the shrinking cap, so the
         decompression keeps mobilized contacts mobilized.  Targets at or above it are prepared
         as without it.  None (the default): every target is reached by compression.  Not

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.dos import BIN_WIDTH
-from ..analysis.isostaticity import STATIC, plateau_ratio, spectrum_claims
+from ..analysis.isostaticity import STATIC, counts_ratio, plateau_counts, spectrum_claims
 
 IDOS_GRID = np.geomspace(1e-3, 20.0, 400)
 OVERLAPS = np.geomspace(1.5, 8.0, 10)
@@ -102,9 +102,13 @@ def collect(root):
                          f"{study['preparation'][0]!r} yet")
     sizes = sorted(int(v) for v in table["n"].unique())
     per_n = [_collect_size(root, study, table, n) for n in sizes]
-    ratios = {t: r for *_, ratios_n in per_n for t, r in ratios_n.items()}
+    counts = {t: c for *_, counts_n in per_n for t, c in counts_n.items()}
     for rows in (table, full):  # of the reference rows, whose spectra are collected
-        rows["plateau_ratio"] = rows["task"].map(ratios).astype(float)
+        got = [counts.get(t, (np.nan, np.nan)) for t in rows["task"]]
+        rows["plateau_low"] = [float(c[0]) for c in got]
+        rows["plateau_band"] = [float(c[1]) for c in got]
+        rows["plateau_ratio"] = [counts_ratio(*c) if t in counts else np.nan
+                                 for t, c in zip(rows["task"], got)]
     top = max(max(t for t, *_ in per_n), BIN_WIDTH)
     edges = BIN_WIDTH * np.arange(int(math.ceil(top / BIN_WIDTH)) + 2)
     mus, ps = study["mu"], study["pressure"]
@@ -248,8 +252,8 @@ def _collect_size(root, study, table, n):
     as the check of the KPM omega* (``check`` rows).
 
     Returns ``(top, pooled, (omega rows, left out, {(mu, p): (omega*, error, scan)}, check
-    rows), {task: plateau ratio})`` (:func:`fricjam.analysis.isostaticity.plateau_ratio`, of the
-    dense spectra).
+    rows), {task: plateau counts})`` (:func:`fricjam.analysis.isostaticity.plateau_counts`, of
+    the dense spectra).
     """
     from ..analysis.dos import density_of_states
     from ..analysis.spectrum import Spectrum, UnresolvedStateError
@@ -259,12 +263,12 @@ def _collect_size(root, study, table, n):
     from ..analysis.modes import Modes
 
     primary, exact, kinds, keys, pooled, early, top = [], [], [], [], {}, [], 0.0
-    pressure, ratios = table.set_index("task")["pressure"], {}
+    pressure, counts = table.set_index("task")["pressure"], {}
     for mu, p, tasks in _states(study, table, n):
         if not tasks:
             continue
         files = [load_modes(root / "tasks" / t / "modes.h5") for t in tasks]
-        ratios.update({t: plateau_ratio(f[0], pressure[t]) for t, f in zip(tasks, files)
+        counts.update({t: plateau_counts(f[0], pressure[t]) for t, f in zip(tasks, files)
                        if isinstance(f[0], Modes) and f[0].complete})  # not of a KPM DOS
         d = density_of_states([f[0] for f in files])
         pooled[mu, p] = d
@@ -304,7 +308,7 @@ def _collect_size(root, study, table, n):
                           "exact": e["omega_star"], "exact_error": e["fit_error"],
                           "difference_sigmas": (r["omega_star"] - e["omega_star"]) / sig
                           if sig > 0 else None})
-    return top, pooled, (rows, left_out, values, check), ratios
+    return top, pooled, (rows, left_out, values, check), counts
 
 
 def _collapse(table, n, spectra, keys, kinds, early, references=None):

@@ -99,7 +99,7 @@ PRESETS = {
                           "preparation": ["gentle"], "analysis": {"mobilized": "slip"}},
     # the line below p = 1e-4, where a gently compressed packing creeps past its step budget:
     # the gentle packing at 1e-4, then gently decompressed (Protocol.descend_from); 1e-4 itself
-    # is the gentle packing (the same trajectory as the mobilization preset's, another id)
+    # is the mobilization preset's gentle packing (Task.protocol_fields), shared by --packings
     "mobilization-low": {"name": "mobilization-low", "n": 1000, "mu": [0.01, 0.1, 0.3, 1],
                          "pressure": [1e-5, 3e-5, 1e-4], "realizations": 4, "seed": 0,
                          "preparation": ["gentle"], "protocol": {"descend_from": 1e-4}},
@@ -414,7 +414,7 @@ class Task:
 
         s = self.study
         law = asdict(ContactLaw(mu=mu_value(self.mu), **s.law))
-        protocol = Protocol(**s.protocol_of(self.preparation))
+        protocol = Protocol(**self.protocol_fields())
         return {"schema": TASK_SCHEMA, "protocol_version": RECIPE_VERSIONS[protocol.recipe],
                 "n": self.n,
                 "pressure": float(self.pressure), "seed": self.seed,
@@ -422,6 +422,15 @@ class Task:
                 # fields added later enter only when set: old study folders keep their ids
                 "protocol": protocol_record(protocol),
                 "tolerances": {k: float(v) for k, v in asdict(Tolerances(**s.tolerances)).items()}}
+
+    def protocol_fields(self):
+        """The Protocol fields of the task's packing: its preparation's, without a
+        ``descend_from`` at or below the target pressure (the same trajectory, bit for bit, so
+        the same packing as the plain gentle one)."""
+        fields_ = self.study.protocol_of(self.preparation)
+        if fields_.get("descend_from") is not None and fields_["descend_from"] <= self.pressure:
+            fields_ = {k: v for k, v in fields_.items() if k != "descend_from"}
+        return fields_
 
     def params(self):
         return {**self.packing_params(), "mu_label": self.mu, "friction": friction_mode(self.mu),
@@ -478,7 +487,7 @@ def _shared_packing(task, root):
             s = task.study
             pk = prepare(task.n, None, task.pressure, task.seed,
                          law=ContactLaw(mu=mu_value(task.mu), **s.law),
-                         protocol=Protocol(**s.protocol_of(task.preparation)),
+                         protocol=Protocol(**task.protocol_fields()),
                          tolerances=Tolerances(**s.tolerances))
             pk.save(path)
             return pk
@@ -578,7 +587,10 @@ def share_packings(root, folder):
     """Keep the packings of the study in ``root`` in ``folder`` (``root/packings`` links to it):
     two studies of the same packings, e.g. one per treatment of fully mobilized contacts, then
     prepare each packing once (a packing's file is named by its hash, which does not depend on
-    the analysis).
+    the analysis).  Run such studies one after the other, not at once: a study's start clears
+    the lock files its killed workers may have left in the folder, which would be another
+    running study's live locks (it would then prepare some of the same packings again; the
+    files are written atomically, so none is corrupted).
 
     Parameters
     ----------

@@ -9,6 +9,11 @@ import numpy as np
 _MARKERS = {"gentle": ("o", "full"), "fast": ("s", "none"), "default": ("^", "none")}
 
 
+def _num(values):
+    """Values read back from fits.json, where a missing number is null, as floats (NaN)."""
+    return [np.nan if v is None else float(v) for v in values]
+
+
 def _marker(prep):
     return _MARKERS.get(prep, ("D", "none"))
 
@@ -17,7 +22,7 @@ def _state_points(ax, rows, key, prep, color, **kw):
     """States of one (preparation, mu) with their errors of ``key`` against p; returns p."""
     p = np.array([r["pressure"] for r in rows])
     m, fill = _marker(prep)
-    ax.errorbar(p, [r[key] for r in rows], [r[key + "_error"] for r in rows], marker=m,
+    ax.errorbar(p, _num(r[key] for r in rows), _num(r[key + "_error"] for r in rows), marker=m,
                 fillstyle=fill, color=color, **kw)
     return p
 
@@ -87,8 +92,8 @@ def line_figures(iso, colors, legend):
         p0 = min(r["pressure_target"] for r in rows)
         low = [r for r in rows if r["pressure_target"] == p0]
         m, fill = _marker(prep)
-        ax.errorbar([float(r["mu"]) for r in low], [r["n_m"] for r in low],
-                    [r["n_m_error"] for r in low], marker=m, fillstyle=fill, color="0.2",
+        ax.errorbar([float(r["mu"]) for r in low], _num(r["n_m"] for r in low),
+                    _num(r["n_m_error"] for r in low), marker=m, fillstyle=fill, color="0.2",
                     label=f"{prep}, p = {p0:g}")
     figs["n_m_mu"] = _finish(fig, ax, "mu", "n_m (mobilized contacts per grain)", legend)
     rate = _rate_figure(iso, color, legend)
@@ -115,8 +120,8 @@ def _rate_figure(iso, color, legend):
     for mu in dict.fromkeys(s["mu"] for s in low):
         rows = sorted((s for s in low if s["mu"] == mu and kappa[s["preparation"]] is not None),
                       key=lambda s: kappa[s["preparation"]])
-        ax.errorbar([kappa[s["preparation"]] for s in rows], [s["n_m"] for s in rows],
-                    [s["n_m_error"] for s in rows], marker="o", color=color[mu],
+        ax.errorbar([kappa[s["preparation"]] for s in rows], _num(s["n_m"] for s in rows),
+                    _num(s["n_m_error"] for s in rows), marker="o", color=color[mu],
                     label=f"mu = {mu}")
         for s in low:
             if s["mu"] == mu and kappa[s["preparation"]] is None:
@@ -156,8 +161,9 @@ def spectrum_figures(near, colors, legend):
             rows = [s for s in near["states"] if s["mu"] == mu and s[key] is not None
                     and s["distance"] is not None and np.isfinite(s[key])]
             if rows:
-                ax.errorbar([r["distance"] for r in rows], [r[key] for r in rows],
-                            [r[key + "_error"] for r in rows], [r["distance_error"] for r in rows],
+                ax.errorbar(_num(r["distance"] for r in rows), _num(r[key] for r in rows),
+                            _num(r[key + "_error"] for r in rows),
+                            _num(r["distance_error"] for r in rows),
                             marker="o" if mu != "0" else "s", ls="none",
                             color=colors[k % len(colors)], label=f"mu = {mu}")
         pl = near["plateau"]
@@ -166,7 +172,8 @@ def spectrum_figures(near, colors, legend):
                                      if s["distance"] is not None), 50)
             ax.plot(x, pl["R0"] + pl["b"] * x, color="0.3", lw=1, label="R0 + b d")
             ax.axhline(pl["level"], color="0.6", lw=0.8, ls=":")
-        ax.set_xlim(left=0.0)
+        ax.set_xlim(left=min([0.0] + [s["distance"] for s in near["states"]
+                                      if s["distance"] is not None and np.isfinite(s["distance"])]))
         ax.set_ylim(bottom=0.0)
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
