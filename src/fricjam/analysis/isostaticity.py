@@ -45,7 +45,9 @@ and ``z - 4`` for frictionless packings; rules fixed before the spectra were loo
     ``OMEGA_LOW p^(1/6)`` over their density from there to ``PLATEAU_BAND p^(1/6)``
     (:func:`plateau_ratio`; a flat DOS gives 1, one that vanishes below omega* much less).  Over
     the frictional states, ``R = R0 + b d`` (weighted least squares over the state means, each
-    with the larger of its standard error and its modes' counting error, :func:`plateau_error`).
+    with the larger of its standard error and its modes' counting error, :func:`plateau_error`;
+    the counting error was added after the first evaluation, on review: a state whose packings
+    all had R = 0 had no error and dropped out).
     *consistent* when ``b < -3 sigma_b`` (R grows toward the line) and ``R0 - 2 sigma >=``
     :data:`PLATEAU_LEVEL` (flat within a factor 2 at the line); *inconsistent* when
     ``b > 3 sigma_b`` or ``R0 + 2 sigma < PLATEAU_LEVEL``; *not resolved* otherwise.
