@@ -103,16 +103,15 @@ def state_means(table):
     ok = ok[ok["mu"].map(lambda m: m not in ("0", "0+", "inf"))]
     rows = []
     for (prep, n, mu, p), g in ok.groupby(["preparation", "n", "mu", "pressure_target"], sort=False):
-        d = g["z"] - 3.0 - g["n_m_cap"]
+        d = line_distance(g, "slip")  # z - 3 - n_m: fully mobilized contacts as constraints
         k = len(g)
-        sem = _sem
         # inf (none on the cap at 1e-6, some at 1e-2) is stored as null: counted as not sharp
         spread = g["mobilized_spread"].astype(float).fillna(math.inf)
         rows.append({"preparation": prep, "n": int(n), "mu": mu, "pressure_target": float(p),
                      "pressure": float(g["pressure"].mean()), "packings": k,
-                     "z": float(g["z"].mean()), "z_error": sem(g["z"]),
-                     "n_m": float(g["n_m_cap"].mean()), "n_m_error": sem(g["n_m_cap"]),
-                     "distance": float(d.mean()), "distance_error": sem(d),
+                     "z": float(g["z"].mean()), "z_error": _sem(g["z"]),
+                     "n_m": float(g["n_m_cap"].mean()), "n_m_error": _sem(g["n_m_cap"]),
+                     "distance": float(d.mean()), "distance_error": _sem(d),
                      "spread": float(np.median(spread)),
                      "sharp_fraction": float(np.mean(spread <= _spread_max()))})
     return rows

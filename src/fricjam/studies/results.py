@@ -30,7 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.dos import BIN_WIDTH
-from ..analysis.isostaticity import STATIC, counts_ratio, plateau_counts, spectrum_claims
+from ..analysis.isostaticity import (STATIC, counts_ratio, line_distance, plateau_counts,
+                                     spectrum_claims)
 
 IDOS_GRID = np.geomspace(1e-3, 20.0, 400)
 OVERLAPS = np.geomspace(1.5, 8.0, 10)
@@ -107,8 +108,7 @@ def collect(root):
         got = [counts.get(t, (np.nan, np.nan)) for t in rows["task"]]
         rows["plateau_low"] = [float(c[0]) for c in got]
         rows["plateau_band"] = [float(c[1]) for c in got]
-        rows["plateau_ratio"] = [counts_ratio(*c) if t in counts else np.nan
-                                 for t, c in zip(rows["task"], got)]
+        rows["plateau_ratio"] = [counts_ratio(*c) for c in got]  # NaN without counts
     top = max(max(t for t, *_ in per_n), BIN_WIDTH)
     edges = BIN_WIDTH * np.arange(int(math.ceil(top / BIN_WIDTH)) + 2)
     mus, ps = study["mu"], study["pressure"]
@@ -413,9 +413,9 @@ def _generalized_line(table, omega_table, study):
     if _mobilized(study) == "stick" or "n_m_cap" not in table:
         return None
     moved = table.copy()
-    frictional = moved["mu"] != "0"
-    # rows without the count (tasks of fricjam before it) have no distance: left out
-    moved.loc[frictional, "delta_z"] = (moved["z"] - 3.0 - moved["n_m_cap"])[frictional]
+    # z - 4 at mu = 0 as before; rows without the count (tasks of fricjam before it) have no
+    # distance and are left out
+    moved["delta_z"] = line_distance(moved, _mobilized(study))
     return fit_claims(moved, omega_table)
 
 

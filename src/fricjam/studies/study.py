@@ -205,12 +205,13 @@ def preparation_fields(label):
 
 
 def _check_preparations(raw, protocol):
-    """The preparation axis as a tuple of labels, each resolving (over the ``[protocol]`` table)
-    to a Protocol of its own; ValueError naming what is allowed."""
+    """The preparation axis as ``{label: Protocol}``, each label resolving (over the
+    ``[protocol]`` table) to a Protocol of its own ({None: the table's} without the axis);
+    ValueError naming what is allowed."""
     from ..dem.settings import GENTLENESS, Protocol
 
     if raw is None:
-        return ()
+        return {None: Protocol(**protocol)}
     labels = raw if isinstance(raw, list) else [raw]
     allowed = f"'default', {', '.join(repr(k) for k in GENTLENESS)} or 'kappa=<rate>'"
     resolved = {}
@@ -225,7 +226,7 @@ def _check_preparations(raw, protocol):
         resolved[v] = p
     if not resolved:
         raise ValueError(f"preparation must be a non-empty list of {allowed}")
-    return tuple(resolved)
+    return resolved
 
 
 def mu_value(label):
@@ -327,13 +328,12 @@ def validate_study(raw):
     if analysis["method"] not in allowed:
         raise ValueError(f"[analysis] method must be one of {allowed}, got "
                          f"{analysis['method']!r}")
-    preparation = _check_preparations(raw.get("preparation"), raw.get("protocol", {}))
-    protocols = [Protocol(**{**raw.get("protocol", {}), **preparation_fields(prep)})
-                 for prep in preparation or (None,)]
+    protocols = _check_preparations(raw.get("preparation"), raw.get("protocol", {}))
+    preparation = tuple(label for label in protocols if label is not None)
     tolerances = Tolerances(**raw.get("tolerances", {}))
     law = ContactLaw(mu=0.5, **raw.get("law", {}))  # validates the fields
     for size in sizes:
-        for protocol in protocols:
+        for protocol in protocols.values():
             _, pressures = validate(size, 0.5, ps, seed, protocol, tolerances, law)
     pressures = tuple(sorted(set(pressures)))
     reals = _check_realizations(reals, sizes, pressures)

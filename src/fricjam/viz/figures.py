@@ -35,6 +35,7 @@ import numpy as np
 
 from ..analysis.claims import STATEMENTS
 from .claim_figures import SHARED, log_ticks, claim_figure, figure_name, finite_size, n_delta_z
+from .isostaticity_figures import line_figures, spectrum_figures
 
 #: the package's matplotlib style
 STYLE = {
@@ -147,26 +148,12 @@ def make_figures(results, out=None, formats=("png", "pdf")):
             fig = draw(res)
             if fig is not None:
                 save(name, fig)
-        for name, fig in line_figures(res.fits.get("isostaticity"), _COLORS).items():
-            save(name, fig)
-        for name, fig in spectrum_figures(res.fits.get("spectrum_near_line"), _COLORS).items():
+        for name, fig in {**line_figures(res.fits.get("isostaticity"), _COLORS, _legend),
+                          **spectrum_figures(res.fits.get("spectrum_near_line"), _COLORS,
+                                             _legend)}.items():
             save(name, fig)
     written += list(pictures(res, out).values())
     return written
-
-
-def line_figures(iso, colors):
-    """The generalized isostaticity figures (:mod:`fricjam.viz.isostaticity_figures`)."""
-    from .isostaticity_figures import line_figures as draw
-
-    return draw(iso, colors, _legend)
-
-
-def spectrum_figures(near, colors):
-    """The figures of the spectrum near the line (:mod:`fricjam.viz.isostaticity_figures`)."""
-    from .isostaticity_figures import spectrum_figures as draw
-
-    return draw(near, colors, _legend)
 
 
 def _mus(res, frictional=None):
